@@ -1,0 +1,207 @@
+"""The scene and its vectorised ray caster: nearest hit over all primitives, shading, images.
+
+``render(scene, camera)`` gives a shaded image together with exact geometry
+(depth along the optical axis, world position, normal, albedo) per pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from stages.scene.camera import PinholeCamera, supersample_offsets
+from stages.scene.lights import shade
+from stages.scene.materials import _rgb
+
+#: Shadow rays start this far (metres) off the surface along its normal.
+SHADOW_BIAS = 1e-6
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """Primitives, lights and ambient light.
+
+    Parameters
+    ----------
+    objects : sequence of Plane / Sphere / Mesh
+    lights : sequence of PointLight / DirectionalLight
+    ambient : RGB
+        Ambient irradiance (renderer units, see :mod:`stages.scene.lights`).
+    background : RGB
+        Radiance of rays that hit nothing.
+    shadows : bool
+        Cast shadow rays to every light (one extra cast per light).
+    name : str
+    hints : dict
+        Recommended viewing set-up of a named scene (see
+        :func:`stages.scene.lightfield.default_setup`): ``fov`` (horizontal
+        field of view, rad), ``focus_distance`` (m), ``depth_range``
+        ([near, far] metres of visible geometry) and ``max_disparity``
+        (target largest |disparity|, pixels per view step).
+    """
+
+    objects: tuple = ()
+    lights: tuple = ()
+    ambient: object = 0.0
+    background: object = 0.0
+    shadows: bool = False
+    name: str = ""
+    hints: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "objects", tuple(self.objects))
+        object.__setattr__(self, "lights", tuple(self.lights))
+        object.__setattr__(self, "ambient", _rgb(self.ambient, "Scene.ambient"))
+        object.__setattr__(self, "background", _rgb(self.background, "Scene.background"))
+        if not self.objects:
+            raise ValueError("Scene.objects is empty; add at least one Plane, Sphere or Mesh")
+
+    def with_lights(self, lights, *, ambient=None) -> "Scene":
+        """The same geometry under other ``lights`` (and ``ambient``, if given)."""
+        return Scene(self.objects, tuple(lights), self.ambient if ambient is None else ambient,
+                     self.background, self.shadows, self.name, dict(self.hints))
+
+
+@dataclass
+class RenderResult:
+    """One rendered image with its exact per-pixel geometry (pixel centres).
+
+    Attributes
+    ----------
+    rgb : ndarray (h, w, 3) float32
+        Linear radiance clipped to [0, 1] (box-filtered when supersampled).
+    depth : ndarray (h, w) float32
+        Distance along the optical axis, metres; ``inf`` where nothing is hit.
+    position, normal, albedo : ndarray (h, w, 3) float32
+        World hit point (metres; NaN on a miss), unit normal facing the camera,
+        surface albedo.
+    hit : ndarray (h, w) bool
+    specular : ndarray (h, w, 3) float32
+        The Phong part of ``rgb`` before clipping (a highlight mask: > 0).
+    primitive : ndarray (h, w) int32
+        Index into ``scene.objects`` of the surface seen, −1 on a miss.
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    position: np.ndarray
+    normal: np.ndarray
+    albedo: np.ndarray
+    hit: np.ndarray
+    specular: np.ndarray
+    primitive: np.ndarray
+
+
+def intersect(scene: Scene, origins, dirs):
+    """Nearest hit over all primitives.
+
+    Returns
+    -------
+    t : ndarray (N,)
+        Ray parameter of the nearest hit (``inf`` on a miss).
+    index : ndarray (N,) int
+        Index of the primitive hit, −1 on a miss.
+    aux : ndarray (N, 3) or None
+        Per-hit data of mesh hits (see :mod:`stages.scene.geometry`).
+    """
+    n = len(dirs)
+    t_best = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int64)
+    aux_best = None
+    for k, obj in enumerate(scene.objects):
+        t, aux = obj.intersect(origins, dirs)
+        nearer = t < t_best
+        t_best = np.where(nearer, t, t_best)
+        index[nearer] = k
+        if aux is not None:
+            if aux_best is None:
+                aux_best = np.zeros((n, 3))
+            aux_best[nearer] = aux[nearer]
+    return t_best, index, aux_best
+
+
+def _occluded(scene: Scene):
+    def test(points, to_light, dist):
+        t, _, _ = intersect(scene, points, to_light)
+        return t < dist
+    return test
+
+
+def trace(scene: Scene, origin, dirs, *, shading=True) -> dict:
+    """Cast rays ``origin + t·dirs`` (origin (3,), dirs (N, 3)) and shade the hits.
+
+    Returns a dict of flat arrays: ``t``, ``index``, ``position``, ``normal``,
+    ``albedo`` and, when ``shading``, ``diffuse`` and ``specular``.
+    """
+    origin = np.asarray(origin, dtype=np.float64)
+    t, index, aux = intersect(scene, origin, dirs)
+    n = len(dirs)
+    out = {"t": t, "index": index,
+           "position": np.full((n, 3), np.nan), "normal": np.zeros((n, 3)), "albedo": np.zeros((n, 3))}
+    if shading:
+        out["diffuse"] = np.broadcast_to(np.asarray(scene.background), (n, 3)).copy()
+        out["specular"] = np.zeros((n, 3))
+    occluded = _occluded(scene) if (shading and scene.shadows) else None
+    for k, obj in enumerate(scene.objects):
+        idx = np.flatnonzero(index == k)
+        if idx.size == 0:
+            continue
+        d = dirs[idx]
+        p = origin + t[idx, None] * d
+        normal, uv = obj.surface(p, None if aux is None else aux[idx])
+        # Two-sided surfaces: the normal faces the incoming ray.
+        normal = np.where((np.einsum("ij,ij->i", normal, d) > 0)[:, None], -normal, normal)
+        albedo = obj.material.albedo(uv)
+        out["position"][idx] = p
+        out["normal"][idx] = normal
+        out["albedo"][idx] = albedo
+        if shading:
+            to_viewer = -d / np.linalg.norm(d, axis=-1, keepdims=True)
+            biased = p + SHADOW_BIAS * normal
+            diffuse, specular = shade(biased, normal, to_viewer, albedo, obj.material, scene.lights,
+                                      scene.ambient, occluded)
+            out["diffuse"][idx] = diffuse
+            out["specular"][idx] = specular
+    return out
+
+
+def render(scene: Scene, camera: PinholeCamera, *, supersample: int = 1) -> RenderResult:
+    """Ray-cast ``scene`` through ``camera``.
+
+    Parameters
+    ----------
+    scene : Scene
+    camera : PinholeCamera
+    supersample : int
+        ``rgb`` (and ``specular``) is the mean over supersample × supersample
+        sub-pixel rays (box-filter anti-aliasing of edges and textures); the
+        geometry (depth, position, normal, albedo, hit) is always that of the
+        pixel-centre ray, so it is exact at integer pixel coordinates.
+
+    Returns
+    -------
+    RenderResult
+        ``depth[t, s]`` is the distance along the optical axis: a point P seen
+        at (t, s) satisfies ``camera.project(P) == (t, s, depth[t, s])``.
+    """
+    h, w = camera.resolution
+    offsets = supersample_offsets(supersample)
+    centre = trace(scene, camera.position, camera.rays().reshape(-1, 3), shading=supersample == 1)
+    if supersample == 1:
+        colour, spec = centre["diffuse"] + centre["specular"], centre["specular"]
+    else:
+        sub = trace(scene, camera.position, camera.rays(offsets).reshape(-1, 3))
+        k = len(offsets)
+        spec = sub["specular"].reshape(k, h * w, 3).mean(axis=0)
+        colour = sub["diffuse"].reshape(k, h * w, 3).mean(axis=0) + spec
+    hit = centre["index"] >= 0
+    depth = np.where(hit, centre["t"], np.inf)
+
+    def img(a, c=3):
+        return a.reshape(h, w, c).astype(np.float32) if c > 1 else a.reshape(h, w).astype(np.float32)
+
+    return RenderResult(
+        rgb=np.clip(img(colour), 0.0, 1.0), depth=img(depth, 1), position=img(centre["position"]),
+        normal=img(centre["normal"]), albedo=img(centre["albedo"]), hit=hit.reshape(h, w),
+        specular=img(spec), primitive=centre["index"].reshape(h, w).astype(np.int32))
