@@ -27,16 +27,16 @@ class Rig:
         176x144 ToF frames (Swissranger), 1024x768 LCD mask (SANYO PLC-XW50).
     tof_focal_length_px, flash_focal_length_px : float
         Focal lengths in pixels (principal points at the image centres):
-        about 48 deg horizontal field for the ToF, 59 deg for the projector,
-        which covers the colour camera's default 54 deg.
+        about 50 deg horizontal field for the ToF, 48 deg for the projector
+        (the values of :func:`stages.acquire.calibration.default_calibration`).
     """
 
-    flash_position: tuple = (0.0, 0.09, 0.0)
-    tof_position: tuple = (0.04, 0.09, 0.0)
+    flash_position: tuple = (0.0, 0.10, 0.0)
+    tof_position: tuple = (0.04, 0.10, 0.0)
     tof_resolution: tuple = (144, 176)
-    tof_focal_length_px: float = 196.0
+    tof_focal_length_px: float = 190.0
     flash_resolution: tuple = (768, 1024)
-    flash_focal_length_px: float = 880.0
+    flash_focal_length_px: float = 1150.0
 
     def camera(self, which: str, *, position=None, focal_length_px=None, resolution=None,
                principal_point=None):

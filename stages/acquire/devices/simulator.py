@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
+import signal
 import tempfile
 import threading
 from dataclasses import dataclass
@@ -252,11 +253,17 @@ def main(argv=None) -> int:
     print(f"holoflow device simulator listening on {sim.host}:{sim.port} "
           f"(tof unit 1, flash unit 2, camera unit 3; frames in {sim.devices.frame_dir}); Ctrl-C stops it",
           flush=True)
+    stop = threading.Event()
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) if in_main else None
     try:
-        threading.Event().wait()
+        while not stop.wait(0.2):
+            pass
     except KeyboardInterrupt:
         pass
     finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
         sim.stop()
     return 0
 
