@@ -95,14 +95,17 @@ def lambertian(*, seed=0) -> Scene:
 
 
 def specular(*, seed=0) -> Scene:
-    """The lambertian geometry with Phong k_s = 0.8 under a point light beside the cameras.
+    """The lambertian geometry with Phong k_s = 1 (n = 80 planes, 50 sphere) under two point lights by the cameras.
 
     Highlights move between views (view-dependent), the case where matching
     criteria that assume Lambertian surfaces fail.
     """
-    lights = [PointLight((0.25, 0.35, 0.3), 2.5), DirectionalLight((0.3, -0.5, -1.0), 0.3)]
-    return Scene(_lambertian_geometry(seed, specular=0.8, plane_shininess=25.0, sphere_shininess=40.0), lights,
-                 ambient=0.3, shadows=True, name="specular", hints=_hints(2.2, 1.2, 4.0))
+    # A fronto-parallel plane mirrors a light at (x, y, ~0) to pixel direction ~(x, y)/2:
+    # these two put highlights on the 1.5 m and 2.6 m planes, the sphere and the wall.
+    lights = [PointLight((-0.7, 0.5, 0.1), 1.2), PointLight((1.0, 0.8, 0.1), 4.0),
+              DirectionalLight((0.3, -0.5, -1.0), 0.2)]
+    return Scene(_lambertian_geometry(seed, specular=1.0, plane_shininess=80.0, sphere_shininess=50.0), lights,
+                 ambient=0.25, shadows=True, name="specular", hints=_hints(2.2, 1.2, 4.0))
 
 
 def thin(*, seed=0) -> Scene:
