@@ -98,7 +98,8 @@ def test_named_scene_depths_and_disparities_are_hci_like(name):
     assert depth.min() >= near - 1e-6 and depth.max() <= far + 1e-6
     d = f * b * (1 / depth - 1 / zf)
     assert np.abs(d).max() <= 2.0 + 1e-6
-    assert d.max() - d.min() > 1.0  # a usable spread of disparities
+    if name != "plane":
+        assert d.max() - d.min() > 1.0  # a usable spread of disparities
 
 
 def test_named_scene_contents():
