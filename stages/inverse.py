@@ -187,7 +187,8 @@ def _check_field_of_view(grid, baseline, resolution, f_px, z_f, pitch, lam):
     for cx in (xs[0], xs[-1]):
         for cy in (ys[0], ys[-1]):
             a, b, _ = pixel_directions(resolution, focal_length_px=f_px, focus_distance=z_f, centre=(cx, cy))
-            worst = max(worst, float(np.abs(a).max()), float(np.abs(b).max()))
+            corners = (slice(None, None, max(resolution[0] - 1, 1)), slice(None, None, max(resolution[1] - 1, 1)))
+            worst = max(worst, float(np.abs(a[corners]).max()), float(np.abs(b[corners]).max()))
     if worst >= limit:
         raise ValueError(
             f"the light field's outer pixels need direction cosines up to {worst:.4g}, but a hologram of pitch "

@@ -40,7 +40,7 @@ def view_centres(grid, baseline):
 
 
 def pixel_directions(resolution, *, focal_length_px, focus_distance, centre=(0.0, 0.0),
-                     look_at=None):
+                     look_at=None, dtype=np.float64):
     """Direction cosines of the light that reaches a camera pixel.
 
     Parameters
@@ -57,10 +57,12 @@ def pixel_directions(resolution, *, focal_length_px, focus_distance, centre=(0.0
         (x, y) of the focus-plane point seen by the principal point. None:
         (0, 0), the light-field convention (every view looks at the same
         focus-plane points). Give ``centre`` for an ordinary pinhole camera.
+    dtype : numpy dtype
+        Of the (h, w) results; the 1-D pixel offsets are always float64.
 
     Returns
     -------
-    alpha, beta : ndarray, shape (h, w), float64
+    alpha, beta : ndarray, shape (h, w), ``dtype``
         x and y direction cosines of the propagation direction of light
         arriving at ``centre`` from the focus-plane point of each pixel
         (alpha < 0 for a point to the right of the camera: that light runs
@@ -81,9 +83,9 @@ def pixel_directions(resolution, *, focal_length_px, focus_distance, centre=(0.0
     t = np.arange(h, dtype=np.float64)
     xf = x0 + focus_distance * (s - (w - 1) / 2) / focal_length_px
     yf = y0 - focus_distance * (t - (h - 1) / 2) / focal_length_px
-    dx = centre[0] - xf[None, :]
-    dy = centre[1] - yf[:, None]
-    dist = np.sqrt(dx * dx + dy * dy + focus_distance ** 2)
+    dx = (centre[0] - xf).astype(dtype)[None, :]
+    dy = (centre[1] - yf).astype(dtype)[:, None]
+    dist = np.sqrt(dx * dx + dy * dy + dtype(focus_distance ** 2))
     return dx / dist, dy / dist, dist
 
 

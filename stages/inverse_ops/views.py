@@ -73,7 +73,8 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
             origin, centre = aperture_origin((xs[u], ys[view_rows[i]]), n, pitch=pitch, shape=hologram_shape)
             block, inside = cut_aperture(field, origin, n, row_offset=row_offset)
             alpha, beta, dist = pixel_directions(resolution, focal_length_px=focal_length_px,
-                                                 focus_distance=focus_distance, centre=centre)
+                                                 focus_distance=focus_distance, centre=centre,
+                                                 dtype=np.float32)
             mx, my = bin_coordinates(alpha, beta, n=n, pitch=pitch, wavelength=wavelength)
             dx, dy = _fraction(mx[h // 2, w // 2]), _fraction(my[h // 2, w // 2])
             blocks.append(block * (_ramp(n, dy)[:, None] * _ramp(n, dx)[None, :]))
