@@ -79,6 +79,8 @@ class Plane:
     size: tuple | None = None
     up: tuple = (0.0, 1.0, 0.0)
     material: Material = field(default_factory=Material)
+    #: A plane cannot shadow itself.
+    convex = True
 
     def __post_init__(self):
         c = _vec3(self.center, "Plane.center")
@@ -98,6 +100,7 @@ class Plane:
         object.__setattr__(self, "_n", n)
         object.__setattr__(self, "_eu", eu)
         object.__setattr__(self, "_ev", ev)
+        object.__setattr__(self, "_frame", np.stack([n, eu, ev], axis=1))
 
     @classmethod
     def fronto(cls, depth, *, size=None, center_xy=(0.0, 0.0), material=None) -> "Plane":
@@ -108,17 +111,14 @@ class Plane:
                    size=size, material=material or Material())
 
     def intersect(self, origins, dirs):
-        denom = dirs @ self._n
-        num = _dot(self._c - origins, self._n)
+        dn, da, db = (dirs @ self._frame).T
+        on, oa, ob = ((origins - self._c) @ self._frame).T
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = num / denom
-        ok = np.isfinite(t) & (t > T_MIN)
+            t = -on / dn
+        ok = t > T_MIN  # False for NaN (ray in the plane) and for hits behind the origin
         if self.size is not None:
-            rel = _dot(origins - self._c, self._eu), _dot(origins - self._c, self._ev)
-            a = rel[0] + t * (dirs @ self._eu)
-            b = rel[1] + t * (dirs @ self._ev)
-            ok &= (np.abs(a) <= 0.5 * self.size[0]) & (np.abs(b) <= 0.5 * self.size[1])
-        return np.where(ok, t, np.inf), None
+            ok &= (np.abs(oa + t * da) <= 0.5 * self.size[0]) & (np.abs(ob + t * db) <= 0.5 * self.size[1])
+        return np.where(ok & np.isfinite(t), t, np.inf), None
 
     def surface(self, points, aux=None):
         rel = points - self._c
@@ -137,6 +137,8 @@ class Sphere:
     center: tuple = (0.0, 0.0, -2.0)
     radius: float = 0.5
     material: Material = field(default_factory=Material)
+    #: A sphere cannot shadow its own lit side.
+    convex = True
 
     def __post_init__(self):
         object.__setattr__(self, "_c", _vec3(self.center, "Sphere.center"))

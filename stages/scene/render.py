@@ -121,10 +121,23 @@ def intersect(scene: Scene, origins, dirs):
     return t_best, index, aux_best
 
 
-def _occluded(scene: Scene):
+def _occluded(scene: Scene, skip: int):
+    """Shadow test: is anything between each point and its light? (any hit, nearest not needed).
+
+    Primitive ``skip`` is left out when it is convex (a plane or sphere cannot
+    shadow its own lit side).
+    """
     def test(points, to_light, dist):
-        t, _, _ = intersect(scene, points, to_light)
-        return t < dist
+        occ = np.zeros(len(points), dtype=bool)
+        active = np.arange(len(points))
+        for j, obj in enumerate(scene.objects):
+            if (j == skip and getattr(obj, "convex", False)) or active.size == 0:
+                continue
+            t, _ = obj.intersect(points[active], to_light[active])
+            blocked = t < dist[active]
+            occ[active[blocked]] = True
+            active = active[~blocked]
+        return occ
     return test
 
 
@@ -142,7 +155,6 @@ def trace(scene: Scene, origin, dirs, *, shading=True) -> dict:
     if shading:
         out["diffuse"] = np.broadcast_to(np.asarray(scene.background), (n, 3)).copy()
         out["specular"] = np.zeros((n, 3))
-    occluded = _occluded(scene) if (shading and scene.shadows) else None
     for k, obj in enumerate(scene.objects):
         idx = np.flatnonzero(index == k)
         if idx.size == 0:
@@ -159,6 +171,7 @@ def trace(scene: Scene, origin, dirs, *, shading=True) -> dict:
         if shading:
             to_viewer = -d / np.linalg.norm(d, axis=-1, keepdims=True)
             biased = p + SHADOW_BIAS * normal
+            occluded = _occluded(scene, k) if scene.shadows else None
             diffuse, specular = shade(biased, normal, to_viewer, albedo, obj.material, scene.lights,
                                       scene.ambient, occluded)
             out["diffuse"][idx] = diffuse
