@@ -1,0 +1,340 @@
+"""Single-shot flash adjustment (Sect. 7.4): from a ToF frame to the flash unit's LCD mask.
+
+Steps (Fig. 7.2): low-amplitude median and joint adaptive trilateral filter
+(:mod:`stages.acquire.tof_filter`), mesh reprojection into the flash view
+(:mod:`stages.acquire.reproject`), conservative shallow edge diffusion
+(Eq. 7.8), depth compensation and attenuation (Eq. 7.9–7.11), artistic
+colour or image filters. The mask is the LCD's transmission in [0, 1]: the
+flash unit projects ``mask * I_max`` where ``I_max`` is its full power.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import cv2
+import numba
+import numpy as np
+
+from stages.acquire.reproject import pixel_rays, reproject_depth, scaled_intrinsics
+from stages.acquire.tof_filter import filter_tof
+
+
+class CompensationRangeWarning(UserWarning):
+    """Part of the scene lies beyond d_cmax: the flash cannot reach the virtual source's brightness there."""
+
+
+def depth_compensation(distance, *, d_off: float, d_sub: float, i_sub: float) -> np.ndarray:
+    """Flash intensity that makes the scene look lit from a virtual source at ``d_off``, Eq. 7.9.
+
+    Parameters
+    ----------
+    distance : array_like
+        Distance d of each surface point from the flash (m).
+    d_off : float
+        Position of the virtual light source on the optical axis (m); negative
+        is behind the photographer (the flash sits at 0). Must be <= 0.
+    d_sub : float
+        Distance of the subject (the camera's focus distance, m), > 0.
+    i_sub : float
+        Flash intensity wanted at the subject, in LCD units (0–255 in the thesis).
+
+    Returns
+    -------
+    ndarray
+        f_c(d) = I_sub (d_sub - d_off)^2 d^2 / ((d - d_off)^2 d_sub^2). The
+        irradiance f_c(d) / d^2 then falls off as 1 / (d - d_off)^2 — a point
+        source |d_off| behind the flash — and equals I_sub / d_sub^2 at d_sub.
+        For d -> inf, f_c -> I_sub (d_sub - d_off)^2 / d_sub^2.
+
+    Notes
+    -----
+    Thesis Eq. 7.9, Sect. 7.4.3. The virtual source is taken at distance
+    d - d_off from every point, which is exact on the optical axis; off the
+    axis by an angle theta the true distance is sqrt(d^2 + d_off^2 - 2 d d_off
+    cos theta), i.e. the thesis's form puts the source on a sphere about the
+    flash rather than at a point (1.3 % in distance at 20 deg, d = 1 m, d_off = -2 m).
+    """
+    _check_virtual_source(d_off, d_sub, i_sub)
+    d = np.asarray(distance, dtype=np.float32)
+    scale = np.float32(i_sub * (d_sub - d_off) ** 2 / d_sub**2)
+    with np.errstate(invalid="ignore", over="ignore"):
+        q = d / (d - np.float32(d_off))
+    return np.where(np.isinf(d), scale, scale * q * q)
+
+
+def attenuation(f_c, *, i_max: float = 255.0) -> np.ndarray:
+    """Attenuation of the LCD, Eq. 7.10: I_max - f_c where f_c < I_max, else 0."""
+    f_c = np.asarray(f_c)
+    return np.where(f_c < i_max, i_max - f_c, 0.0).astype(np.float32)
+
+
+def max_compensation_depth(*, d_off: float, d_sub: float, i_sub: float, i_max: float = 255.0) -> float:
+    """d_cmax of Eq. 7.11: the distance beyond which f_c exceeds the flash's full power I_max.
+
+    Returns
+    -------
+    float
+        The root d > 0 of f_c(d) = I_max,
+        ``sqrt(I_max) d_sub |d_off| / (sqrt(I_sub) (d_sub - d_off) - sqrt(I_max) d_sub)``,
+        or ``inf`` when f_c stays below I_max at every distance.
+
+    Notes
+    -----
+    Thesis Eq. 7.11. f_c(d) = I_max is a quadratic in d,
+    (a - b) d^2 + 2 b d_off d - b d_off^2 = 0 with a = I_sub (d_sub - d_off)^2,
+    b = I_max d_sub^2; its roots are d = (-b d_off +- |d_off| sqrt(a b)) / (a - b),
+    and for d_off <= 0 the one with + is the positive one (it exists when a > b). The printed Eq. 7.11 has the same denominator a - b,
+    but its numerator "-I_max d_sub - sqrt(I_max I_sub (d_sub - d_off)^2 d_off d_sub)"
+    is not dimensionally consistent (terms in I m and I m^2); it reads as
+    -b d_off - |d_off| sqrt(a b) with lost factors, which is the negative root
+    for d_off < 0. We use the physical root, checked by f_c(d_cmax) = I_max.
+    """
+    _check_virtual_source(d_off, d_sub, i_sub)
+    if not i_max > 0:
+        raise ValueError(f"i_max = {i_max!r} must be > 0 (the flash's full power in LCD units)")
+    den = np.sqrt(i_sub) * (d_sub - d_off) - np.sqrt(i_max) * d_sub
+    if den <= 0:
+        return float("inf")
+    return float(np.sqrt(i_max) * d_sub * -d_off / den)
+
+
+def check_compensation_range(distance, *, d_off, d_sub, i_sub, i_max=255.0) -> float:
+    """Warn (:class:`CompensationRangeWarning`) when scene points lie beyond d_cmax; return d_cmax.
+
+    The warning gives d_cmax, the scene's farthest distance, the share of
+    pixels beyond, and the largest I_sub (or the d_off) that would reach it.
+    """
+    d_cmax = max_compensation_depth(d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
+    d = np.asarray(distance)
+    d = d[np.isfinite(d)]
+    if d.size == 0 or d.max() <= d_cmax:
+        return d_cmax
+    far = float(d.max())
+    i_ok = i_max * d_sub**2 * (far - d_off) ** 2 / ((d_sub - d_off) ** 2 * far**2)
+    si, sm = np.sqrt(i_sub), np.sqrt(i_max)
+    den = sm * d_sub - si * far
+    off = d_sub * far * (sm - si) / den if den != 0 else float("-inf")
+    hint = f" or move the virtual source closer (d_off >= {off:.2f} m)" if den > 0 and off <= 0 else ""
+    warnings.warn(CompensationRangeWarning(
+        f"{100 * np.mean(d > d_cmax):.1f} % of the scene lies beyond d_cmax = {d_cmax:.2f} m (farthest "
+        f"{far:.2f} m; d_off = {d_off:.2f} m, d_sub = {d_sub:.2f} m, I_sub = {i_sub:g}, I_max = {i_max:g}): "
+        f"it falls off as 1/d^2 there and will be underexposed; lower I_sub to {i_ok:.0f}{hint}"), stacklevel=2)
+    return d_cmax
+
+
+def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float = 2.0, max_shift: int = 4,
+                           sigma_s: float = 2.0, sigma_h: float = 0.1) -> np.ndarray:
+    """Move depth edges towards the far side, so that misaligned edges err on the shallow side, Eq. 7.8.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W)
+        Depth in the flash view (m); ``inf`` where nothing was rendered.
+    edge_threshold : float
+        Canny's high threshold on the depth gradient (m per pixel); the low
+        threshold is half of it.
+    width : float
+        Contour shift per metre of depth step (pixels / m): an edge with a
+        local jump of Delta d moves by min(width * Delta d, max_shift) pixels.
+    max_shift : int
+        Largest shift (pixels); also the radius of the filter support.
+    sigma_s, sigma_h : float
+        Widths of the spatial Gaussian g (pixels) and of h_p (m).
+
+    Returns
+    -------
+    ndarray, float32, shape (H, W)
+        Depth with the near side of each edge grown into the far side by the
+        shift; never larger than the input (conservative), equal to it away
+        from edges.
+
+    Notes
+    -----
+    Thesis Eq. 7.8, Sect. 7.4.2. The thesis simplifies the Canny edges to a
+    contour and moves its vertices along the gradient by "width x local
+    gradient", filling the polygon P between the contours. We do the same per
+    edge pixel: P is swept by stepping from every Canny pixel along the
+    gradient direction (towards larger depth); the local gradient is the
+    Sobel estimate, whose magnitude times two approximates the jump Delta d.
+    On P, d_m = sum_i d_i g(|m - i|) h_p(|d_imin - d_i|) / k_c over the
+    (2 max_shift + 1)^2 window, d_imin its shallowest depth, then min(d_m, d)
+    so that no depth grows.
+    """
+    d = np.asarray(depth, np.float32)
+    finite = np.isfinite(d)
+    if not finite.any():
+        return d.copy()
+    work = np.where(finite, d, d[finite].max()).astype(np.float32)
+    gx = cv2.Sobel(work, cv2.CV_32F, 1, 0, ksize=3, scale=1 / 8)
+    gy = cv2.Sobel(work, cv2.CV_32F, 0, 1, ksize=3, scale=1 / 8)
+    mm = 1000.0
+    dx = np.clip(gx * mm, -32767, 32767).astype(np.int16)
+    dy = np.clip(gy * mm, -32767, 32767).astype(np.int16)
+    edges = cv2.Canny(dx, dy, 0.5 * edge_threshold * mm, edge_threshold * mm, L2gradient=True)
+    ys, xs = np.nonzero(edges)
+    out = work.copy()
+    if len(ys):
+        _diffuse(work, out, ys.astype(np.int32), xs.astype(np.int32), gx, gy, np.float32(width),
+                 int(max_shift), np.float32(sigma_s), np.float32(sigma_h))
+    return np.where(finite | (out < work), np.minimum(out, work), d)
+
+
+@numba.njit(cache=True, nogil=True)
+def _diffuse(src, out, ys, xs, gx, gy, width, max_shift, sigma_s, sigma_h):
+    H, W = src.shape
+    P = np.zeros((H, W), np.bool_)
+    for k in range(len(ys)):
+        y, x = ys[k], xs[k]
+        g = np.sqrt(gx[y, x] ** 2 + gy[y, x] ** 2)
+        if g == 0:
+            continue
+        ux, uy = gx[y, x] / g, gy[y, x] / g
+        shift = min(width * 2.0 * g, max_shift)
+        s = 0.0
+        while s <= shift:
+            py, px = int(round(y + s * uy)), int(round(x + s * ux))
+            if 0 <= py < H and 0 <= px < W:
+                P[py, px] = True
+            s += 0.5
+    r = max_shift
+    ws = np.empty((2 * r + 1, 2 * r + 1), np.float32)
+    for a in range(-r, r + 1):
+        for b in range(-r, r + 1):
+            ws[a + r, b + r] = np.exp(-(a * a + b * b) / (2.0 * sigma_s * sigma_s))
+    ih = -0.5 / (sigma_h * sigma_h)
+    for y in range(H):
+        for x in range(W):
+            if not P[y, x]:
+                continue
+            y0, y1, x0, x1 = max(y - r, 0), min(y + r, H - 1), max(x - r, 0), min(x + r, W - 1)
+            dmin = np.inf
+            for yy in range(y0, y1 + 1):
+                for xx in range(x0, x1 + 1):
+                    dmin = min(dmin, src[yy, xx])
+            num, den = 0.0, 0.0
+            for yy in range(y0, y1 + 1):
+                for xx in range(x0, x1 + 1):
+                    v = src[yy, xx]
+                    wgt = ws[yy - y + r, xx - x + r] * np.exp((dmin - v) ** 2 * ih)
+                    num += wgt * v
+                    den += wgt
+            out[y, x] = num / den
+
+
+def color_filter(mask, color) -> np.ndarray:
+    """Colour the flash: an RGB mask (H, W, 3) = mask * color, color in [0, 1]^3 (e.g. warm candle light)."""
+    c = np.asarray(color, np.float32).reshape(-1)
+    if c.shape != (3,) or np.any(c < 0) or np.any(c > 1):
+        raise ValueError(f"color = {color!r} must be three values in [0, 1] (linear RGB transmission)")
+    return np.asarray(mask, np.float32)[..., None] * c
+
+
+def image_filter(mask, image) -> np.ndarray:
+    """Project an image through the mask: (H, W, 3) = mask * image resized to the mask (Sect. 7.4.3, Fig. 7.7d)."""
+    im = np.asarray(image, np.float32)
+    if im.ndim == 2:
+        im = np.repeat(im[..., None], 3, -1)
+    if im.ndim != 3 or im.shape[2] != 3 or im.min() < 0 or im.max() > 1:
+        raise ValueError(f"image must be (h, w) or (h, w, 3) linear values in [0, 1], got shape {im.shape}")
+    m = np.asarray(mask, np.float32)
+    im = cv2.resize(im, (m.shape[1], m.shape[0]), interpolation=cv2.INTER_AREA)
+    return m[..., None] * im
+
+
+def compensation_mask(flash_depth, K, *, d_off, d_sub, i_sub, i_max=255.0, dist=None):
+    """LCD transmission min(f_c, I_max) / I_max from the flash-view depth (Eq. 7.9–7.10).
+
+    ``flash_depth`` is along the flash's optical axis (m, inf = nothing there);
+    the distance d of Eq. 7.9 is the Euclidean distance from the flash centre,
+    z |(x/z, y/z, 1)|. Pixels without depth get I_sub / I_max (a plain flash
+    set for the subject). Returns (mask float32 (H, W), distance (H, W)).
+    """
+    z = np.asarray(flash_depth, np.float32)
+    rays = pixel_rays(K, dist, z.shape)
+    norm = np.sqrt(1.0 + (rays**2).sum(-1)).astype(np.float32)
+    d = z * norm
+    f_c = depth_compensation(d, d_off=d_off, d_sub=d_sub, i_sub=i_sub)
+    mask = np.minimum(f_c, np.float32(i_max)) * np.float32(1.0 / i_max)
+    return np.where(np.isfinite(z), mask, np.float32(min(i_sub / i_max, 1.0))).astype(np.float32), d
+
+
+@dataclass
+class SingleShotResult:
+    """What :func:`single_shot_mask` returns (arrays float32; lengths in metres)."""
+
+    mask: np.ndarray            #: LCD transmission (H, W), or (H, W, 3) with a colour/image filter
+    flash_depth: np.ndarray     #: depth along the flash axis after edge diffusion (H, W), inf = none
+    filtered_depth: np.ndarray  #: ToF depth after median + JATF (h, w)
+    d_cmax: float               #: Eq. 7.11 (inf when unlimited)
+    d_sub: float                #: the subject distance used
+    timings: dict = field(default_factory=dict)  #: seconds per step
+
+
+def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: float, out_shape=None,
+                     d_sub: float | None = None, i_max: float = 255.0, filter_params: dict | None = None,
+                     diffusion_params: dict | None = None, color=None, image=None) -> SingleShotResult:
+    """The single-shot chain of Sect. 7.4, from one ToF frame to the flash mask.
+
+    Parameters
+    ----------
+    tof_depth, tof_amplitude : ndarray, shape (h, w)
+        The ToF frame (m, electrons).
+    calib : Calibration
+        Device calibration (:mod:`stages.acquire.calibration`).
+    d_off, i_sub, i_max : see :func:`depth_compensation`, :func:`max_compensation_depth`.
+    out_shape : (H, W), optional
+        Mask size; defaults to the flash's resolution (1024 x 768 → (768, 1024)).
+    d_sub : float, optional
+        Subject distance (m); default the median distance in the flash view.
+    filter_params, diffusion_params : dict, optional
+        Keyword arguments of :func:`stages.acquire.tof_filter.filter_tof` and
+        :func:`shallow_edge_diffusion` (``{"max_shift": 0}`` leaves the edges in place).
+    color : (3,), optional
+        Colour filter (:func:`color_filter`).
+    image : ndarray, optional
+        Image filter (:func:`image_filter`); applied after ``color``.
+
+    Returns
+    -------
+    SingleShotResult
+        Warns :class:`CompensationRangeWarning` when the scene lies beyond d_cmax.
+    """
+    timings = {}
+    t0 = time.perf_counter()
+    filtered = filter_tof(tof_depth, tof_amplitude, **(filter_params or {}))
+    t1 = time.perf_counter()
+    timings["filter"] = t1 - t0
+    K, shape = scaled_intrinsics(calib["flash"], out_shape)
+    z = reproject_depth(filtered, calib, source="tof", target="flash", out_shape=shape)
+    t2 = time.perf_counter()
+    timings["reproject"] = t2 - t1
+    z = shallow_edge_diffusion(z, **(diffusion_params or {}))
+    t3 = time.perf_counter()
+    timings["edge_diffusion"] = t3 - t2
+    if d_sub is None:
+        fin = z[np.isfinite(z)]
+        d_sub = float(np.median(fin)) if fin.size else 1.0
+    mask, dist = compensation_mask(z, K, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max,
+                                   dist=calib["flash"].dist)
+    d_cmax = check_compensation_range(dist, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
+    if color is not None:
+        mask = color_filter(mask, color)
+    if image is not None:
+        rgb = image_filter(np.ones(mask.shape[:2], np.float32), image)
+        mask = (mask if mask.ndim == 3 else mask[..., None]) * rgb
+    timings["mask"] = time.perf_counter() - t3
+    timings["total"] = time.perf_counter() - t0
+    return SingleShotResult(mask, z, filtered, d_cmax, float(d_sub), timings)
+
+
+def _check_virtual_source(d_off, d_sub, i_sub):
+    if not np.isfinite(d_off) or d_off > 0:
+        raise ValueError(f"d_off = {d_off!r} m must be <= 0: the virtual light source sits behind the "
+                         "photographer (negative) or at the flash (0)")
+    if not np.isfinite(d_sub) or d_sub <= 0:
+        raise ValueError(f"d_sub = {d_sub!r} m must be > 0 (the subject's distance, e.g. the focus distance)")
+    if not np.isfinite(i_sub) or i_sub < 0:
+        raise ValueError(f"i_sub = {i_sub!r} must be >= 0 (flash intensity at the subject, LCD units 0-255)")
