@@ -157,17 +157,18 @@ def execute(dsk: dict, outputs: list, *, executor: str, on_tile=None) -> None:
 
 
 def _execute_distributed(dsk, outputs, address, on_tile):
+    import dask
     from distributed import Client, as_completed
 
     tile_keys = [k for k in dsk if k.startswith("tile-")]
     try:
-        client = Client(address, timeout="10s", set_as_default=False)
+        client = Client(address, timeout=dask.config.get("holoflow.connect-timeout", "10s"), set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise UserError(f"executor {address!r}: cannot reach the dask scheduler ({exc}); start one with "
                         f"`dask scheduler` and workers with `dask worker {address}`, or use --executor threads") from None
     with client:
         futures = client.get(dsk, tile_keys + outputs, sync=False)
-        for future in as_completed(futures[:len(tile_keys)]):
+        for future in as_completed(futures[:len(tile_keys)], loop=client.loop):
             label = future.result()
             if on_tile:
                 on_tile(label)
