@@ -6,7 +6,8 @@ import numpy as np
 
 from stages.inverse_ops.geometry import pixel_directions, view_centres
 from stages.inverse_ops.stft import (aperture_kernel, aperture_origin, bin_coordinates, cut_aperture,
-                                     radiometric_gain, sample_intensity, spectral_intensity, window_energy)
+                                     local_spectrum, radiometric_gain, sample_complex, sample_intensity,
+                                     spectral_intensity, window_energy)
 
 
 def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline, resolution,
@@ -86,6 +87,51 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
                                     energy=window_energy(n, inside, apodization), amplitude=amplitude)
             out[i, u] = sample_intensity(spec, mx, my, bins_per_pixel=q) * gain
     return out
+
+
+def camera_view(field, *, pitch, wavelength, position, look_at, resolution, focal_length_px, focus_distance,
+                aperture_samples, apodization="cosine", amplitude="thesis"):
+    """Complex image of one camera on the hologram plane, per speckle set / iteration.
+
+    Parameters
+    ----------
+    field : ndarray, shape (k, ny, nx), complex
+        The whole hologram at ``wavelength``.
+    position : (float, float)
+        Aperture centre (x, y) on the hologram plane, metres.
+    look_at : (float, float)
+        Focus-plane point (x, y) seen by the principal point (``position`` for a camera
+        looking straight along -z).
+    focus_distance : float
+        Lens focal distance f (Eq. 4.8), metres; the pixels look at the plane Z = f.
+
+    Returns
+    -------
+    image : ndarray, shape (k, h, w), complex64
+        Local spectrum at each pixel's direction, scaled so |image|^2 is the source
+        intensity (see :func:`stft.radiometric_gain`); its phase is k (R - f) + phi_0
+        for a source at distance R (Eq. 4.12).
+    alpha, beta : ndarray, shape (h, w)
+        The pixels' direction cosines.
+    """
+    n = int(aperture_samples)
+    origin, centre = aperture_origin(position, n, pitch=pitch, shape=field.shape[-2:])
+    shift = (look_at[0] - position[0] + centre[0], look_at[1] - position[1] + centre[1])
+    alpha, beta, dist = pixel_directions(resolution, focal_length_px=focal_length_px,
+                                         focus_distance=focus_distance, centre=centre, look_at=shift)
+    mx, my = bin_coordinates(alpha, beta, n=n, pitch=pitch, wavelength=wavelength)
+    h, w = resolution
+    dx, dy = _fraction(mx[h // 2, w // 2]), _fraction(my[h // 2, w // 2])
+    block, inside = cut_aperture(field, origin, n)
+    block = block * (_ramp(n, dy)[:, None] * _ramp(n, dx)[None, :])
+    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength, focal_length=focus_distance,
+                             apodization=apodization)
+    spec = local_spectrum(block, kernel)
+    gain = np.sqrt(radiometric_gain(dist, n=n, pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px,
+                                    focus_distance=focus_distance, energy=window_energy(n, inside, apodization),
+                                    amplitude=amplitude))
+    image = np.stack([sample_complex(s, mx - dx, my - dy) for s in spec]) * gain
+    return image, alpha, beta
 
 
 def _fraction(index):

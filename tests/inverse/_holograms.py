@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numexpr as ne
 import numpy as np
 
 
@@ -21,7 +22,10 @@ def point_sources(shape, *, pitch, wavelength, points, amplitudes=None, phases=N
     k = 2 * np.pi / wavelength
     out = np.zeros(shape, dtype=np.complex128)
     for (px, py, pz), a, ph in zip(points, amplitudes, phases):
-        r = np.sqrt((x - px) ** 2 + (y - py) ** 2 + pz ** 2)
-        amp = a if unit else a / r
-        out += amp * np.exp(1j * (np.fmod(k * r, 2 * np.pi) + ph))
+        # k r = k |z| + k rho^2 / (r + |z|): the large part reduced mod 2 pi once, in float64
+        base = float(np.fmod(k * abs(pz), 2 * np.pi) + ph)
+        az, a = abs(float(pz)), float(a)
+        out += ne.evaluate("where(unit, a, a / sqrt(rho2 + az**2)) * exp(1j * (base + k * rho2 / (sqrt(rho2 + az**2) + az)))",
+                           local_dict={"rho2": (x - px) ** 2 + (y - py) ** 2, "az": az, "a": a, "k": k,
+                                       "base": base, "unit": bool(unit)})
     return out.astype(np.complex64)
