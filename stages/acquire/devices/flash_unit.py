@@ -46,7 +46,7 @@ class FlashUnit(Device):
         self.write("MAX_POWER", power)
 
     def load_mask(self, mask, *, number: int | None = None) -> int:
-        """Upload ``mask`` (h, w) transmission in [0, 1]; returns the mask number on the LCD.
+        """Upload ``mask`` (h, w) (or (h, w, 3) per colour LCD) transmission in [0, 1]; returns its number.
 
         Raises
         ------
@@ -60,8 +60,9 @@ class FlashUnit(Device):
 
         mask = np.asarray(mask, dtype=np.float32)
         shape = self.resolution
-        if mask.shape != shape:
-            raise ValueError(f"flash mask shape {mask.shape} must be the LCD's (height, width) = {shape}")
+        if mask.shape[:2] != shape or mask.ndim not in (2, 3) or mask.shape[2:] not in ((), (3,)):
+            raise ValueError(f"flash mask shape {mask.shape} must be the LCD's (height, width) = {shape}, "
+                             f"optionally with 3 colour channels")
         if not np.all(np.isfinite(mask)) or mask.min() < 0 or mask.max() > 1:
             raise ValueError(f"flash mask values must lie in [0, 1] (got {mask.min():g}..{mask.max():g})")
         if number is None:

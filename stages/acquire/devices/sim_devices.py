@@ -39,7 +39,7 @@ class SimulatedDevices:
         self.seed = int(seed)
         self.optics = SimulatedOptics(scene, rig=rig, **optics)
         self.rig = rig
-        self.mask = None          # loaded LCD mask, float (h, w) in [0, 1]
+        self.mask = None          # loaded LCD mask, float (h, w) or (h, w, 3) in [0, 1]
         self.regs: dict[str, list] = {}
         self.loop = None
         self._tasks: set = set()
@@ -188,7 +188,7 @@ class SimulatedDevices:
         if mask.shape[:2] != tuple(self.rig.flash_resolution):
             self.set_bits("flash", ERROR=True, MASK_LOADED=False)
             return
-        self.mask = mask[..., 0].astype(np.float64)
+        self.mask = (mask[..., 0] if mask.shape[2] == 1 else mask[..., :3]).astype(np.float64)
         self.set("flash", "LOADED_MASK", number)
         self.set_bits("flash", ERROR=False, MASK_LOADED=True)
 

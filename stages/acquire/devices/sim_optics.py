@@ -97,10 +97,11 @@ class SimulatedOptics:
     def flash_irradiance(self, points, normals, mask=None, *, power: float = 1.0) -> np.ndarray:
         """Flash irradiance at surface points (N, 3) with unit normals (N, 3), saturation units.
 
-        ``mask`` (LCD transmission, shape ``rig.flash_resolution``, in [0, 1]) is
-        sampled at the nearest LCD pixel the point projects to; ``None`` is an
-        unmasked (plain) flash. Points outside the projector's view or in
-        shadow receive nothing.
+        ``mask`` (LCD transmission in [0, 1], shape ``rig.flash_resolution`` or
+        that plus 3 colour channels) is sampled at the nearest LCD pixel the
+        point projects to; ``None`` is an unmasked (plain) flash. Points outside
+        the projector's view or in shadow receive nothing. Returns (N,) for a
+        grey mask, (N, 3) for a colour one.
         """
         from stages.scene.render import SHADOW_BIAS, intersect
 
@@ -108,7 +109,8 @@ class SimulatedOptics:
         points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         ok = np.all(np.isfinite(points), axis=1)
-        out = np.zeros(len(points))
+        colour = mask is not None and np.ndim(mask) == 3
+        out = np.zeros((len(points), 3) if colour else len(points))
         if not ok.any():
             return out
         p, n = points[ok], normals[ok]
@@ -124,17 +126,20 @@ class SimulatedOptics:
             trans = inside.astype(np.float64)
         else:
             mask = np.asarray(mask, dtype=np.float64)
-            if mask.shape != (h, w):
-                raise ValueError(f"flash mask shape {mask.shape} must be the LCD's {(h, w)}")
-            trans = np.zeros(len(p))
+            if mask.shape[:2] != (h, w) or mask.ndim not in (2, 3):
+                raise ValueError(f"flash mask shape {mask.shape} must be the LCD's {(h, w)} (+ 3 colours)")
+            trans = np.zeros((len(p),) + mask.shape[2:])
             trans[inside] = np.clip(mask[ti[inside], si[inside]], 0.0, 1.0)
-        lit = (trans > 0) & (cos > 0)
+        if trans.ndim == 1:
+            trans = trans[:, None]
+        lit = np.any(trans > 0, axis=1) & (cos > 0)
         if lit.any():
             t_hit, _, _ = intersect(self.scene, p[lit] + 1e3 * SHADOW_BIAS * n[lit], l[lit])
             shadow = np.zeros(len(p), dtype=bool)
             shadow[lit] = t_hit < r[lit] * (1 - 1e-6)
-            trans = np.where(shadow, 0.0, trans)
-        out[ok] = self.flash_intensity * float(power) * trans * cos / r**2
+            trans = np.where(shadow[:, None], 0.0, trans)
+        e = self.flash_intensity * float(power) * trans * (cos / r**2)[:, None]
+        out[ok] = e if colour else e[:, 0]
         return out
 
     def colour_exposure(self, camera, *, exposure: float = REFERENCE_EXPOSURE, flash_mask=None,
@@ -148,16 +153,19 @@ class SimulatedOptics:
         exposure : float
             Exposure time (s); scales the ambient part only.
         flash_mask : ndarray or None
-            LCD transmission; ``None`` with ``flash`` True is the plain flash.
+            LCD transmission (h, w) or colour (h, w, 3); ``None`` with ``flash``
+            True is the plain flash.
         flash : bool
             Whether the flash fires during the exposure.
         """
         g = self._geometry(camera)
-        e = np.full(g["hit"].shape, self.ambient * exposure / REFERENCE_EXPOSURE)
+        shape = g["hit"].shape
+        e = np.full(shape + (1,), self.ambient * exposure / REFERENCE_EXPOSURE)
         if flash:
-            e = e + self.flash_irradiance(g["position"].reshape(-1, 3), g["normal"].reshape(-1, 3),
-                                          flash_mask, power=flash_power).reshape(e.shape)
-        return (g["albedo"] * e[..., None]).astype(np.float32)
+            f = self.flash_irradiance(g["position"].reshape(-1, 3), g["normal"].reshape(-1, 3),
+                                      flash_mask, power=flash_power)
+            e = e + f.reshape(shape + (-1,))
+        return (g["albedo"] * e).astype(np.float32)
 
     def response(self, exposure) -> np.ndarray:
         """Camera response of the PNG path: ``min(1, E) ** (1 / gamma)`` (saturation at 1)."""
