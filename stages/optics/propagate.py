@@ -35,6 +35,7 @@ import scipy.fft
 
 from stages.optics import sampling
 from stages.optics._validate import complex_dtype, finite, pair, pitch_pair, positive
+from stages.optics.tilted import propagate_tilted, rotation_matrix  # noqa: F401  (public here too)
 from stages.optics.transfer import transfer_function
 
 METHODS = ("rs", "asm", "fourier_shift", "fresnel")
