@@ -26,4 +26,4 @@ def test_params_match_schema(name):
     defaults = dataclasses.asdict(mod.Params())
     for key, prop in schema["properties"].items():
         assert _norm(prop["default"]) == _norm(defaults[key]), key
-    jsonschema.validate(_norm(defaults), schema)
+    jsonschema.validate({k: _norm(v) for k, v in defaults.items()}, schema)
