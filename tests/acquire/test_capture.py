@@ -140,3 +140,24 @@ def test_rig_not_running_is_a_device_error():
         port = s.getsockname()[1]
     with pytest.raises(DeviceError, match=f"127.0.0.1:{port}.*connection refused"):
         _capture(**SMALL, device="modbus", port=port, retries=1, timeout=0.2, backoff=0.0)
+
+
+def test_engine_stores_no_partial_capture_and_the_next_run_captures_afresh(tmp_path):
+    from pipeline.runner import run
+
+    store = tmp_path / "store"
+    with DeviceSimulator(faults=["drop:3"]) as sim:
+        wf = {"schema_version": 1, "store": str(store), "stages": {"cap": {"uses": "acquire.capture", "params": {
+            "device": "modbus", "port": sim.port, "retries": 2, "timeout": 0.3, "backoff": 0.0,
+            "resolution": [16, 16], "focal_length_px": 14.0}}}}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            with pytest.raises(DeviceError, match="connection dropped"):
+                run(wf, progress=False)
+            assert not list(store.glob("nodes/acquire/*/*.zarr/_SEALED"))
+            assert not list(store.glob("nodes/acquire/*/*.zarr/_tiles/*"))
+            second = run(wf, progress=False)
+    assert sim.fired == ["drop"] * 3
+    assert len(list(store.glob("nodes/acquire/*/*.zarr/_SEALED"))) == 1
+    lf = np.asarray(second.nodes["cap"].arrays["lightfield"][...])
+    assert lf.shape == (1, 1, 16, 16, 3) and np.isfinite(lf).all() and lf.max() > 0
