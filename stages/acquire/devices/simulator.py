@@ -227,27 +227,35 @@ def start_simulator(**kwargs) -> DeviceSimulator:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="holoflow device simulate",
+    p = argparse.ArgumentParser(prog="holoflow device", description="The rig's device simulator.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="simulate")
+    s = sub.add_parser(
+        "simulate", prog="holoflow device simulate",
+        help="serve the simulated ToF camera, flash unit and colour camera over Modbus TCP",
         description="Serve the simulated ToF camera (unit 1), flash unit (unit 2) and colour camera "
                     "(unit 3) over Modbus TCP on 127.0.0.1; registers in data_schema/modbus_registers.json.")
-    p.add_argument("--port", type=int, default=5020, help="TCP port (0: a free one; default 5020)")
-    p.add_argument("--faults", nargs="*", default=[], metavar="KIND[:TIMES[:ARG]]",
-                   help="inject faults: drop, late[:TIMES[:SECONDS]], exception[:TIMES[:CODE]], torn")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
-    p.add_argument("--scene", default="patches", help="named scene (default patches: diffuse patches at 1-6 m)")
-    p.add_argument("--frame-dir", default=None, help="directory for camera frames and flash masks")
+    s.add_argument("--port", type=int, default=5020, help="TCP port (0: a free one; default 5020)")
+    s.add_argument("--faults", nargs="*", default=[], metavar="KIND[:TIMES[:ARG]]",
+                   help="inject faults on ToF frame reads: drop, late[:TIMES[:SECONDS]], "
+                        "exception[:TIMES[:CODE]], torn")
+    s.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    s.add_argument("--scene", default="patches", help="named scene (default patches: diffuse patches at 1-6 m)")
+    s.add_argument("--frame-dir", default=None, help="directory for camera frames and flash masks")
     return p
 
 
 def main(argv=None) -> int:
-    """``holoflow device simulate``: serve until interrupted. Returns the exit status."""
+    """``holoflow device simulate [...]`` (``argv`` starts with "simulate"): serve until interrupted.
+
+    Prints one line with the address once listening; SIGINT or SIGTERM stops
+    it (exit status 0); a bad option or a busy port prints one line, status 2.
+    """
     args = _parser().parse_args(argv)
     try:
         sim = DeviceSimulator(port=args.port, seed=args.seed, faults=args.faults, scene=args.scene,
                               frame_dir=args.frame_dir)
         sim.start()
-    except (ValueError, RuntimeError, KeyError) as exc:
+    except (ValueError, RuntimeError, KeyError, OSError) as exc:
         print(f"holoflow device simulate: {exc}")
         return 2
     print(f"holoflow device simulator listening on {sim.host}:{sim.port} "
