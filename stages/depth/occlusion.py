@@ -1,0 +1,109 @@
+"""Occlusion handling: rays claimed by a found point leave the later shears (Sect. 6.3.1).
+
+Claims are kept per ray (view (v, u), pixel (t, s)) as the disparity of the
+nearest point that has claimed it (−inf: unclaimed). While a point is tested at
+disparity d, the rays claimed by a point nearer than d (claim > d + Δ/2) are
+left out of its shear plane, and the holes are filled from their neighbours
+by a normalised 3×3 Gauss filter, so that missing samples do not read as high
+frequencies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: The 3×3 Gauss kernel [1, 2, 1] ⊗ [1, 2, 1] / 16 used to fill holes.
+GAUSS3 = np.outer([1.0, 2.0, 1.0], [1.0, 2.0, 1.0]) / 16.0
+
+
+def no_claims(shape) -> np.ndarray:
+    """A claim map with every ray unclaimed (−inf), float32."""
+    return np.full(shape, -np.inf, dtype=np.float32)
+
+
+@njit(cache=True)
+def fill_holes(x, visible, nv, nu, out):
+    """Fill the invisible samples of a flattened (nv, nu) plane by a normalised 3×3 Gauss.
+
+    Each pass sets every hole with at least one known 8-neighbour to the
+    Gauss-weighted mean of its known neighbours (weights 4 centre, 2 edge,
+    1 corner); passes repeat until no hole is left. Visible samples are
+    copied unchanged. Returns False if nothing is visible.
+    """
+    n = nv * nu
+    known = np.empty(n, dtype=np.bool_)
+    prev = np.empty(n, dtype=np.bool_)
+    count = 0
+    for i in range(n):
+        known[i] = visible[i]
+        out[i] = x[i] if visible[i] else 0.0
+        count += visible[i]
+    if count == 0:
+        return False
+    while count < n:
+        for i in range(n):
+            prev[i] = known[i]
+        for v in range(nv):
+            for u in range(nu):
+                i = v * nu + u
+                if prev[i]:
+                    continue
+                acc = 0.0
+                wsum = 0.0
+                for dv in range(-1, 2):
+                    vv = v + dv
+                    if vv < 0 or vv >= nv:
+                        continue
+                    for du in range(-1, 2):
+                        uu = u + du
+                        if uu < 0 or uu >= nu or not prev[vv * nu + uu]:
+                            continue
+                        w = (2.0 - abs(dv)) * (2.0 - abs(du))
+                        acc += w * out[vv * nu + uu]
+                        wsum += w
+                if wsum > 0.0:
+                    out[i] = acc / wsum
+                    known[i] = True
+                    count += 1
+    return True
+
+
+@njit(cache=True)
+def claim_rays(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w):
+    """Let every point with a finite ``disparity`` claim the rays of its shear plane.
+
+    Parameters
+    ----------
+    claims : float32 array (nv, nu, hc, wc)
+        Claim map of image rows c_t0.. and columns c_s0..; updated in place
+        with the maximum (nearest) claiming disparity.
+    disparity : float array (nq_t, nq_s)
+        Disparity of the centre-view points at image rows q_t0.., columns
+        q_s0..; NaN for points that claim nothing.
+    vc, uc : float
+        Centre of the camera grid. h, w : image size (rays outside it do not exist).
+
+    Notes
+    -----
+    The point at centre pixel q with disparity d is seen in view (v, u) at
+    q + d·(vc − v, uc − u); the nearest pixel there is its ray.
+    """
+    nv, nu, hc, wc = claims.shape
+    for a in range(disparity.shape[0]):
+        for b in range(disparity.shape[1]):
+            d = disparity[a, b]
+            if not math.isfinite(d):
+                continue
+            for v in range(nv):
+                rt = int(math.floor(q_t0 + a + d * (vc - v) + 0.5))
+                if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
+                    continue
+                for u in range(nu):
+                    rs = int(math.floor(q_s0 + b + d * (uc - u) + 0.5))
+                    if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
+                        continue
+                    if d > claims[v, u, rt - c_t0, rs - c_s0]:
+                        claims[v, u, rt - c_t0, rs - c_s0] = d

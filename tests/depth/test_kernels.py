@@ -1,0 +1,98 @@
+"""Shears, grey conversion, hole filling, claims and disparity -> depth."""
+
+import math
+
+import numpy as np
+import pytest
+
+from stages.depth.conversion import depth_to_disparity, disparity_to_depth, focal_length_from_fov
+from stages.depth.epi import sample_plane, shear_volume
+from stages.depth.grey import principal_axis, to_grey
+from stages.depth.occlusion import claim_rays, fill_holes, no_claims
+from tests.depth.synthetic import plane_lf
+
+
+def test_shear_at_true_disparity_aligns_views():
+    # Integer disparity: the shear is exact, every plane constant away from the border.
+    lf, _ = plane_lf(1.0)
+    grey = to_grey(lf, principal_axis(lf[2, 2]))
+    sheared = shear_volume(grey, 1.0)[:, :, 4:-4, 4:-4]
+    assert np.abs(sheared - sheared[2, 2]).max() < 1e-6
+    # Sub-pixel disparity: cubic interpolation of the band-limited texture, 1 % of its range.
+    lf, _ = plane_lf(0.37)
+    grey = to_grey(lf, principal_axis(lf[2, 2]))
+    sheared = shear_volume(grey, 0.37)[:, :, 4:-4, 4:-4]
+    assert np.abs(sheared - sheared[2, 2]).max() < 0.01 * np.ptp(grey)
+
+
+def test_sample_plane_matches_reference_shear():
+    rng = np.random.default_rng(0)
+    grey = rng.random((3, 3, 20, 20)).astype(np.float32)
+    ref = shear_volume(grey, -0.8)
+    x = np.empty(9)
+    sample_plane(grey, 0, 0, 10, 9, -0.8, 1.0, 1.0, x)
+    np.testing.assert_allclose(x, ref[:, :, 10, 9].ravel(), rtol=1e-5)
+
+
+def test_principal_axis_finds_the_colour_direction():
+    rng = np.random.default_rng(1)
+    direction = np.array([0.2, 0.9, 0.4]) / np.linalg.norm([0.2, 0.9, 0.4])
+    img = 0.3 + rng.normal(size=(40, 40, 1)) * direction + 0.001 * rng.normal(size=(40, 40, 3))
+    axis = principal_axis(img)
+    assert abs(axis @ direction) == pytest.approx(1.0, abs=1e-4)
+    assert axis.sum() > 0
+    np.testing.assert_allclose(principal_axis(np.ones((4, 4, 3))), np.full(3, 1 / math.sqrt(3)))
+
+
+def test_fill_holes_keeps_visible_and_reproduces_a_constant_plane():
+    x = np.full(25, 0.4)
+    vis = np.ones(25, bool)
+    vis[[0, 6, 7, 12, 24]] = False
+    x[~vis] = 9.0
+    out = np.empty(25)
+    assert fill_holes(x, vis, 5, 5, out)
+    np.testing.assert_allclose(out, 0.4)
+    # A linear ramp filled at one interior hole: the symmetric Gauss gives the exact value.
+    ramp = np.add.outer(np.arange(5.0), 2 * np.arange(5.0)).ravel()
+    vis = np.ones(25, bool)
+    vis[12] = False
+    fill_holes(ramp, vis, 5, 5, out)
+    assert out[12] == pytest.approx(ramp[12])
+    assert not fill_holes(ramp, np.zeros(25, bool), 5, 5, out)
+
+
+def test_claims_cover_the_rays_of_a_point():
+    claims = no_claims((3, 3, 10, 10))
+    disp = np.full((10, 10), np.nan)
+    disp[5, 5] = 1.0
+    claim_rays(claims, 0, 0, disp, 0, 0, 1.0, 1.0, 10, 10)
+    # Seen in view (v, u) at (5 + (1 - v), 5 + (1 - u)).
+    for v in range(3):
+        for u in range(3):
+            assert claims[v, u, 6 - v, 6 - u] == 1.0
+    assert np.isfinite(claims).sum() == 9
+
+
+def test_disparity_to_depth_is_eq_6_3_without_focus_shift():
+    # Eq. 6.3: z_R = du / ((d/N) tan(theta/2) 2) for unshifted sensors.
+    n, fov, du = 512, math.radians(40), 0.01
+    d = np.array([0.5, 1.0, 3.0])
+    z = disparity_to_depth(d, baseline=du, focal_length_px=focal_length_from_fov(n, fov))
+    np.testing.assert_allclose(z, du / ((d / n) * math.tan(fov / 2) * 2), rtol=1e-6)
+
+
+def test_disparity_depth_round_trip_with_focus_shift():
+    kw = dict(baseline=0.03, focal_length_px=142.0, focus_distance=2.2)
+    z = np.array([1.2, 2.2, 4.0, 50.0], np.float32)
+    d = depth_to_disparity(z, **kw)
+    assert d[1] == pytest.approx(0.0, abs=1e-6) and d[0] > 0 > d[2]
+    np.testing.assert_allclose(disparity_to_depth(d, **kw), z, rtol=1e-5)
+    assert disparity_to_depth(np.array([-10.0]), **kw)[0] == np.inf
+
+
+@pytest.mark.parametrize("kw,name", [(dict(baseline=0.0, focal_length_px=1.0), "baseline"),
+                                     (dict(baseline=1.0, focal_length_px=-1.0), "focal_length_px"),
+                                     (dict(baseline=1.0, focal_length_px=1.0, focus_distance=0.0), "focus_distance")])
+def test_disparity_to_depth_bad_parameters(kw, name):
+    with pytest.raises(ValueError, match=name):
+        disparity_to_depth(np.zeros(2), **kw)
