@@ -129,8 +129,12 @@ def test_dng_frames_are_linear_bayer(sim, link):
     img = cam.capture()
     cam.configure(fmt="png16")
     png = cam.capture()
-    flat = np.abs(np.gradient(png, axis=0)).max(axis=-1) + np.abs(np.gradient(png, axis=1)).max(axis=-1) < 1e-3
-    np.testing.assert_allclose(img[flat], png[flat], atol=2e-4)
+    from scipy import ndimage
+
+    grey = png.max(axis=-1)
+    flat = ndimage.maximum_filter(grey, 3) - ndimage.minimum_filter(grey, 3) < 1e-3  # demosaic support
+    assert flat.sum() > 100
+    np.testing.assert_allclose(img[flat], png[flat], atol=2e-4)   # 16-bit raw vs 16-bit gamma PNG
 
 
 def test_demosaic_is_exact_on_constant_colour():
