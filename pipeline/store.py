@@ -92,14 +92,14 @@ class Store:
         atomic_write_json(self.run_path(record["run_id"]), record)
 
     def list_runs(self) -> list[dict]:
-        """Every run record, oldest first (run ids sort by start time)."""
+        """Every run record, oldest first (by start time)."""
         runs = []
         for p in sorted(self.runs.glob("*.json")) if self.runs.is_dir() else []:
             try:
                 runs.append(read_json(p))
             except (OSError, ValueError):
                 continue
-        return runs
+        return sorted(runs, key=lambda r: (r.get("started", 0.0), r.get("run_id", "")))
 
     # -- lookup -------------------------------------------------------------
     def find_node(self, ref: str) -> Path:

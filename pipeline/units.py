@@ -73,9 +73,11 @@ def to_si(value, schema: dict, *, where: str = "params"):
         extra = schema.get("additionalProperties")
         return {k: to_si(v, props.get(k, extra if isinstance(extra, dict) else {}), where=f"{where}.{k}")
                 for k, v in value.items()}
-    if schema.get("type") == "number" and _is_int(value):
+    number = schema.get("type") == "number" or (
+        isinstance(schema.get("type"), list) and "number" in schema["type"] and "integer" not in schema["type"])
+    if number and _is_int(value):
         return float(value)
-    if schema.get("type") == "number" and isinstance(value, str):
+    if number and isinstance(value, str):
         try:
             return float(value)  # YAML 1.1 reads "1e-3" as a string
         except ValueError:
