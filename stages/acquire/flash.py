@@ -18,7 +18,7 @@ import cv2
 import numba
 import numpy as np
 
-from stages.acquire.reproject import pixel_rays, reproject_depth, scaled_intrinsics
+from stages.acquire.reproject import ray_lengths, reproject_depth, scaled_intrinsics
 from stages.acquire.tof_filter import filter_tof
 
 
@@ -163,65 +163,84 @@ def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float =
     (2 max_shift + 1)^2 window, d_imin its shallowest depth, then min(d_m, d)
     so that no depth grows.
     """
-    d = np.asarray(depth, np.float32)
+    d = np.ascontiguousarray(depth, np.float32)
+    if d.ndim != 2:
+        raise ValueError(f"depth must be a 2-D flash-view depth map (H, W), got shape {d.shape}")
+    work = _fill_holes(d)
+    if work is None:
+        return d.copy()
+    mm = 1000.0  # Canny on int16 gradients in mm / pixel
+    dx = cv2.Sobel(work, cv2.CV_16S, 1, 0, ksize=3, scale=mm / 8)
+    dy = cv2.Sobel(work, cv2.CV_16S, 0, 1, ksize=3, scale=mm / 8)
+    edges = cv2.Canny(dx, dy, 0.5 * edge_threshold * mm, edge_threshold * mm, L2gradient=True)
+    out = d.copy()
+    _diffuse(d, work, out, edges, dx, dy, np.float32(width / mm), int(max_shift), np.float32(sigma_s),
+             np.float32(sigma_h))
+    return out
+
+
+def _fill_holes(d):
     finite = np.isfinite(d)
     if not finite.any():
-        return d.copy()
-    work = np.where(finite, d, d[finite].max()).astype(np.float32)
-    gx = cv2.Sobel(work, cv2.CV_32F, 1, 0, ksize=3, scale=1 / 8)
-    gy = cv2.Sobel(work, cv2.CV_32F, 0, 1, ksize=3, scale=1 / 8)
-    mm = 1000.0
-    dx = np.clip(gx * mm, -32767, 32767).astype(np.int16)
-    dy = np.clip(gy * mm, -32767, 32767).astype(np.int16)
-    edges = cv2.Canny(dx, dy, 0.5 * edge_threshold * mm, edge_threshold * mm, L2gradient=True)
-    ys, xs = np.nonzero(edges)
-    out = work.copy()
-    if len(ys):
-        _diffuse(work, out, ys.astype(np.int32), xs.astype(np.int32), gx, gy, np.float32(width),
-                 int(max_shift), np.float32(sigma_s), np.float32(sigma_h))
-    return np.where(finite | (out < work), np.minimum(out, work), d)
+        return None
+    return np.where(finite, d, d[finite].max()).astype(np.float32)
 
 
 @numba.njit(cache=True, nogil=True)
-def _diffuse(src, out, ys, xs, gx, gy, width, max_shift, sigma_s, sigma_h):
+def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_h):
     H, W = src.shape
-    P = np.zeros((H, W), np.bool_)
-    for k in range(len(ys)):
-        y, x = ys[k], xs[k]
-        g = np.sqrt(gx[y, x] ** 2 + gy[y, x] ** 2)
-        if g == 0:
-            continue
-        ux, uy = gx[y, x] / g, gy[y, x] / g
-        shift = min(width * 2.0 * g, max_shift)
-        s = 0.0
-        while s <= shift:
-            py, px = int(round(y + s * uy)), int(round(x + s * ux))
-            if 0 <= py < H and 0 <= px < W:
-                P[py, px] = True
-            s += 0.5
+    inP = np.zeros((H, W), np.bool_)
+    n_edges = 0
+    for y in range(H):
+        for x in range(W):
+            if edges[y, x]:
+                n_edges += 1
+    py_list = np.empty(n_edges * (2 * max_shift + 2), np.int32)
+    px_list = np.empty_like(py_list)
+    n = 0
+    for y in range(H):  # sweep P: from each edge pixel along the gradient, by its shift
+        for x in range(W):
+            if not edges[y, x]:
+                continue
+            gxv, gyv = np.float32(dx[y, x]), np.float32(dy[y, x])
+            g = np.sqrt(gxv * gxv + gyv * gyv)
+            if g == 0:
+                continue
+            ux, uy = gxv / g, gyv / g
+            shift = min(width_mm * 2.0 * g, max_shift)
+            s = 0.0
+            while s <= shift:
+                py, px = int(round(y + s * uy)), int(round(x + s * ux))
+                if 0 <= py < H and 0 <= px < W and not inP[py, px]:
+                    inP[py, px] = True
+                    py_list[n], px_list[n] = py, px
+                    n += 1
+                s += 0.5
     r = max_shift
     ws = np.empty((2 * r + 1, 2 * r + 1), np.float32)
     for a in range(-r, r + 1):
         for b in range(-r, r + 1):
             ws[a + r, b + r] = np.exp(-(a * a + b * b) / (2.0 * sigma_s * sigma_s))
     ih = -0.5 / (sigma_h * sigma_h)
-    for y in range(H):
-        for x in range(W):
-            if not P[y, x]:
-                continue
-            y0, y1, x0, x1 = max(y - r, 0), min(y + r, H - 1), max(x - r, 0), min(x + r, W - 1)
-            dmin = np.inf
-            for yy in range(y0, y1 + 1):
-                for xx in range(x0, x1 + 1):
-                    dmin = min(dmin, src[yy, xx])
-            num, den = 0.0, 0.0
-            for yy in range(y0, y1 + 1):
-                for xx in range(x0, x1 + 1):
-                    v = src[yy, xx]
-                    wgt = ws[yy - y + r, xx - x + r] * np.exp((dmin - v) ** 2 * ih)
+    for k in range(n):  # Eq. 7.8 on P
+        y, x = py_list[k], px_list[k]
+        y0, y1, x0, x1 = max(y - r, 0), min(y + r, H - 1), max(x - r, 0), min(x + r, W - 1)
+        dmin = np.inf
+        for yy in range(y0, y1 + 1):
+            for xx in range(x0, x1 + 1):
+                dmin = min(dmin, src[yy, xx])
+        num, den = 0.0, 0.0
+        for yy in range(y0, y1 + 1):
+            for xx in range(x0, x1 + 1):
+                v = src[yy, xx]
+                e = (dmin - v) ** 2 * ih
+                if e > -30.0:  # weights below e^-30 change nothing
+                    wgt = ws[yy - y + r, xx - x + r] * np.exp(e)
                     num += wgt * v
                     den += wgt
-            out[y, x] = num / den
+        v = num / den
+        if v < orig[y, x] or not np.isfinite(orig[y, x]):
+            out[y, x] = min(v, src[y, x])
 
 
 def color_filter(mask, color) -> np.ndarray:
@@ -253,12 +272,25 @@ def compensation_mask(flash_depth, K, *, d_off, d_sub, i_sub, i_max=255.0, dist=
     set for the subject). Returns (mask float32 (H, W), distance (H, W)).
     """
     z = np.asarray(flash_depth, np.float32)
-    rays = pixel_rays(K, dist, z.shape)
-    norm = np.sqrt(1.0 + (rays**2).sum(-1)).astype(np.float32)
-    d = z * norm
-    f_c = depth_compensation(d, d_off=d_off, d_sub=d_sub, i_sub=i_sub)
-    mask = np.minimum(f_c, np.float32(i_max)) * np.float32(1.0 / i_max)
-    return np.where(np.isfinite(z), mask, np.float32(min(i_sub / i_max, 1.0))).astype(np.float32), d
+    d = z * ray_lengths(K, dist, z.shape)
+    _check_virtual_source(d_off, d_sub, i_sub)
+    mask = np.empty(z.shape, np.float32)
+    _mask(d, mask, np.float32(d_off), np.float32(i_sub * (d_sub - d_off) ** 2 / d_sub**2 / i_max),
+          np.float32(min(i_sub / i_max, 1.0)))
+    return mask, d
+
+
+@numba.njit(cache=True, nogil=True)
+def _mask(d, out, d_off, scale, fallback):
+    # min(f_c(d), I_max) / I_max of Eq. 7.9-7.10, one pass (same formula as depth_compensation)
+    for i in range(d.shape[0]):
+        for j in range(d.shape[1]):
+            v = d[i, j]
+            if np.isfinite(v):
+                q = v / (v - d_off)
+                out[i, j] = min(scale * q * q, 1.0)
+            else:
+                out[i, j] = fallback
 
 
 @dataclass
@@ -275,7 +307,8 @@ class SingleShotResult:
 
 def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: float, out_shape=None,
                      d_sub: float | None = None, i_max: float = 255.0, filter_params: dict | None = None,
-                     diffusion_params: dict | None = None, color=None, image=None) -> SingleShotResult:
+                     diffusion_params: dict | None = None, min_amplitude: float = 10.0, color=None,
+                     image=None) -> SingleShotResult:
     """The single-shot chain of Sect. 7.4, from one ToF frame to the flash mask.
 
     Parameters
@@ -292,6 +325,11 @@ def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: fl
     filter_params, diffusion_params : dict, optional
         Keyword arguments of :func:`stages.acquire.tof_filter.filter_tof` and
         :func:`shallow_edge_diffusion` (``{"max_shift": 0}`` leaves the edges in place).
+    min_amplitude : float
+        ToF pixels with a lower amplitude (electrons) are treated as no return
+        and left out of the mesh (their flash pixels get the plain-flash value
+        I_sub / I_max). Our addition: at 10 electrons the depth noise of
+        Eq. 7.1 is 0.38 m at 20 MHz, and most such pixels are outliers.
     color : (3,), optional
         Colour filter (:func:`color_filter`).
     image : ndarray, optional
@@ -308,7 +346,8 @@ def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: fl
     t1 = time.perf_counter()
     timings["filter"] = t1 - t0
     K, shape = scaled_intrinsics(calib["flash"], out_shape)
-    z = reproject_depth(filtered, calib, source="tof", target="flash", out_shape=shape)
+    meshed = np.where(np.asarray(tof_amplitude) >= min_amplitude, filtered, np.nan)
+    z = reproject_depth(meshed, calib, source="tof", target="flash", out_shape=shape)
     t2 = time.perf_counter()
     timings["reproject"] = t2 - t1
     z = shallow_edge_diffusion(z, **(diffusion_params or {}))

@@ -42,6 +42,21 @@ def pixel_rays(K, dist, shape) -> np.ndarray:
     return _rays(K.tobytes(), d.tobytes(), (int(shape[0]), int(shape[1]))).copy()
 
 
+def ray_lengths(K, dist, shape) -> np.ndarray:
+    """|(x/z, y/z, 1)| per pixel, float32 (h, w): Euclidean distance = depth * this (read-only, cached)."""
+    K = np.asarray(K, np.float64)
+    d = np.zeros(5) if dist is None else np.asarray(dist, np.float64).ravel()
+    return _lengths(K.tobytes(), d.tobytes(), (int(shape[0]), int(shape[1])))
+
+
+@functools.lru_cache(maxsize=16)
+def _lengths(k_bytes, d_bytes, shape):
+    xy = _rays(k_bytes, d_bytes, shape)
+    n = np.sqrt(1.0 + (xy**2).sum(-1)).astype(np.float32)
+    n.setflags(write=False)
+    return n
+
+
 @functools.lru_cache(maxsize=16)
 def _rays(k_bytes, d_bytes, shape):
     K = np.frombuffer(k_bytes).reshape(3, 3)

@@ -66,8 +66,8 @@ def sigma_a(amplitude, *, sigma_a_init: float, sigma_a_min: float, tau_a: float)
     return (np.float32(sigma_a_init - sigma_a_min) / (1.0 + np.exp(z)) + np.float32(sigma_a_min)).astype(np.float32)
 
 
-def trilateral_filter(depth, amplitude, *, size: int = 5, sigma_p: float = 2.5, sigma_d_init: float = 0.08,
-                      sigma_a_init: float = 300.0, sigma_a_min: float = 20.0, tau_a: float = 2000.0,
+def trilateral_filter(depth, amplitude, *, size: int = 5, sigma_p: float = 2.5, sigma_d_init: float = 0.02,
+                      sigma_a_init: float = 300.0, sigma_a_min: float = 40.0, tau_a: float = 4000.0,
                       iterations: int = 2) -> np.ndarray:
     """Joint adaptive trilateral filter (JATF) of a ToF depth frame.
 
@@ -101,12 +101,16 @@ def trilateral_filter(depth, amplitude, *, size: int = 5, sigma_p: float = 2.5, 
     pixel's amplitude a_m. Eq. 7.7's sigmoid has unit width in amplitude units,
     as printed (the text's "dropping to sigma_a_min at a_m = tau_a" is its
     midpoint, not its end). Outside the frame there are no samples: k_c sums
-    over the pixels inside only. Defaults were tuned on the simulator's scene
-    (ToF noise of :mod:`stages.acquire.tof_noise`, amplitudes 30–2000 electrons,
-    ``tests/benchmarks/bench_tof_filter.py``): sigma_d(a) = 0.08 (2000 / a + 1) m
-    is 0.12 m at a = 2000 (noise 0.03 m) and 3.3 m at a = 50 (noise 0.17 m),
-    so dark regions are smoothed hard while the amplitude term h, active below
-    tau_a, keeps their depth edges; bright regions keep steps of 0.3 m.
+    over the pixels inside only. Defaults were tuned (on seeds other than the
+    benchmark's) on the simulator's scenes seen by its ToF camera (noise of
+    :mod:`stages.acquire.tof_noise`, 2000 electrons for white at 1 m, so
+    amplitudes 1–950; ``tests/benchmarks/bench_tof_filter.py``), minimising
+    the RMS error with the 10–90 % width of a 0.5 m step kept under 1 px:
+    sigma_d(a) = 0.02 (4000 / a + 1) m is about 2.5–4 times the depth noise
+    of Eq. 7.1 between a = 100 and 1000, so dark regions are smoothed hard,
+    while the amplitude term (sigma_a_min = 40 below tau_a) keeps their
+    depth edges, which are also amplitude edges (1/d^2 falloff). For a
+    camera with another amplitude scale, scale tau_a and the sigma_a's with it.
     """
     d, a = _pair(depth, amplitude)
     size = _odd_size(size)
@@ -197,16 +201,26 @@ def _windowed(d, a, *, size, sigma_p, inv_d, inv_a):
     ap = np.pad(a, r, mode="edge") if a is not None else None
     num = np.zeros((h, w), np.float32)
     den = np.zeros((h, w), np.float32)
+    e = np.empty((h, w), np.float32)
+    tmp = np.empty((h, w), np.float32)
     for dy in range(-r, r + 1):
         for dx in range(-r, r + 1):
             sl = (slice(r + dy, r + dy + h), slice(r + dx, r + dx + w))
             di = dp[sl]
-            e = (d - di) ** 2 * inv_d
+            np.subtract(d, di, out=e)
+            np.multiply(e, e, out=e)
+            np.multiply(e, inv_d, out=e)
             if ap is not None:
-                e += (a - ap[sl]) ** 2 * inv_a
-            wgt = np.exp(e) * (vp[sl] * np.float32(np.exp(-(dx * dx + dy * dy) / (2.0 * sigma_p**2))))
-            num += wgt * di
-            den += wgt
+                np.subtract(a, ap[sl], out=tmp)
+                np.multiply(tmp, tmp, out=tmp)
+                np.multiply(tmp, inv_a, out=tmp)
+                np.add(e, tmp, out=e)
+            np.exp(e, out=e)
+            np.multiply(e, vp[sl], out=e)
+            np.multiply(e, np.float32(np.exp(-(dx * dx + dy * dy) / (2.0 * sigma_p**2))), out=e)
+            np.add(den, e, out=den)
+            np.multiply(e, di, out=e)
+            np.add(num, e, out=num)
     return num / den
 
 
