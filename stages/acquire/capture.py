@@ -81,6 +81,15 @@ class Params:
             raise ValueError(f"acquire.d_off = {self.d_off!r} m must be <= 0 (virtual source behind the flash)")
         if not 0 <= self.I_sub <= 255:
             raise ValueError(f"acquire.I_sub = {self.I_sub!r} must lie in [0, 255] (LCD units)")
+        if self.format == "dng" and (len(self.resolution) != 2 or any(n % 2 or n < 22 for n in self.resolution)):
+            raise ValueError(f"acquire.resolution = {list(self.resolution)}: DNG frames (format: dng) need an "
+                             "even height and width of at least 22 pixels (a whole RGGB mosaic LibRaw reads)")
+        if self.device == "simulated":
+            from stages.scene import scenes
+
+            if self.scene not in scenes.names():
+                raise ValueError(f"acquire.scene = {self.scene!r} is not a named scene; choose one of "
+                                 f"{scenes.names()}")
         from stages.acquire.devices.registers import load_register_map
 
         regs = load_register_map()

@@ -42,7 +42,9 @@ def test_bad_params_name_the_parameter():
     for kw, text in (({"mode": "triple"}, "acquire.mode"), ({"grid": [0, 3]}, "acquire.grid"),
                      ({"exposure": 30.0}, "acquire.exposure"), ({"d_off": 1.0}, "acquire.d_off"),
                      ({"resolution": [4, 4]}, r"acquire.resolution\[0\]"),
-                     ({"grid": [9, 9], "baseline": 0.5}, "outermost camera position")):
+                     ({"grid": [9, 9], "baseline": 0.5}, "outermost camera position"),
+                     ({"format": "dng", "resolution": [21, 32]}, "even height and width"),
+                     ({"scene": "nowhere"}, "acquire.scene")):
         with pytest.raises(ValueError, match=text):
             Params(**kw)
 
