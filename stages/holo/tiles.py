@@ -60,7 +60,7 @@ class HologramGeometry:
         x = (np.asarray(samples, np.float64) - self.shape[axis] / 2) * self.pitch
         # position along the tile axis in units of tiles, tile `index` centred on 0
         pos = x / self.baseline * (1 if axis == 1 else -1) + (n_tiles - 1) / 2 - index
-        ramp = max(self.overlap, 1e-12)
+        ramp = max(self.overlap, 1e-6)  # overlap 0: a hard edge, shared 50/50 on a border sample
         w = np.clip((0.5 + ramp / 2 - np.abs(pos)) / ramp, 0.0, 1.0)
         if index == 0:
             w = np.where(pos < 0, 1.0, w)
