@@ -11,7 +11,7 @@ import uuid
 from dataclasses import dataclass
 
 from .errors import StageError, UserError
-from .keys import node_key
+from .keys import KEY_FORMAT, node_key
 
 
 @dataclass
@@ -27,9 +27,12 @@ class Resolved:
 
     @property
     def provenance(self) -> dict:
+        """What the key was computed from, plus the key (node attrs ``holoflow``; schema in
+        ``data_schema/node.schema.json``). Nothing workflow-specific: a node is shared by
+        every workflow that computes the same key."""
         st = self.spec.stage
         return {"stage": st.name, "version": st.version, "params": self.params, "inputs": self.inputs,
-                "sources": self.sources, "key": self.key, "uses": self.spec.uses, "stage_id": self.spec.id}
+                "sources": self.sources, "key": self.key, "key_format": KEY_FORMAT}
 
 
 def previous_capture_ids(store, workflow_id: str) -> dict:

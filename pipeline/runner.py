@@ -175,8 +175,8 @@ def run(workflow_or_path, store=None, overrides=None, executor=None, *, progress
 
 
 def _stage_record(st, r) -> dict:
-    prov = r.provenance
-    return dict(prov, path=str(st.node_path(r.spec.stage.name, r.key)), state="pending")
+    return dict(r.provenance, uses=r.spec.uses, module=r.spec.module,
+                path=str(st.node_path(r.spec.stage.name, r.key)), state="pending")
 
 
 def _plan_all(wf, st, resolved, record, events, locks, log):

@@ -130,3 +130,21 @@ def test_misaligned_plan_is_an_error_before_any_work(workdir, write_workflow):
     with pytest.raises(StageError, match="not one chunk per tile"):
         pipeline.run(write_workflow({"b": {"uses": toy("badplan")}}, name="bad.yaml"))
     assert not list((workdir / "store" / "nodes").glob("toy_badplan/*/*.zarr"))
+
+
+def test_node_attrs_follow_node_schema(workdir, write_workflow):
+    import json
+
+    import jsonschema
+
+    from pipeline.keys import node_key
+    from pipeline.params import DATA_SCHEMA
+
+    schema = json.loads((DATA_SCHEMA / "node.schema.json").read_text())
+    run = pipeline.run(write_workflow(two_stage()))
+    for sid in ("ramp", "twice"):
+        attrs = run[sid].attrs
+        jsonschema.Draft202012Validator(schema).validate(attrs)
+        prov = attrs["holoflow"]
+        # the key in the attrs is recomputable from the provenance beside it
+        assert node_key(**{k: prov[k] for k in ("stage", "version", "params", "inputs", "sources")}) == prov["key"]
