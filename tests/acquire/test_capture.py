@@ -124,7 +124,7 @@ def test_light_field_views_have_the_brief_disparity_convention():
 
 def test_device_failure_raises_one_clear_error_and_the_next_run_captures_afresh():
     with DeviceSimulator(faults=["drop:5"]) as sim:
-        p = dict(SMALL, device="modbus", port=sim.port, retries=2, timeout=0.3, backoff=0.0)
+        p = dict(SMALL, device="modbus", port=sim.port, retries=2, timeout=2.0, backoff=0.0)
         with pytest.raises(DeviceConnectionError) as info:
             _capture(**p)
         assert "\n" not in str(info.value) and "tof: read frame" in str(info.value)
@@ -150,7 +150,7 @@ def test_engine_stores_no_partial_capture_and_the_next_run_captures_afresh(tmp_p
     store = tmp_path / "store"
     with DeviceSimulator(faults=["drop:3"]) as sim:
         wf = {"schema_version": 1, "store": str(store), "stages": {"cap": {"uses": "acquire.capture", "params": {
-            "device": "modbus", "port": sim.port, "retries": 2, "timeout": 0.3, "backoff": 0.0,
+            "device": "modbus", "port": sim.port, "retries": 2, "timeout": 2.0, "backoff": 0.0,
             "resolution": [16, 16], "focal_length_px": 14.0}}}}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -57,10 +57,10 @@ def _one_line(exc):
     return msg
 
 
-@pytest.mark.parametrize("spec", ["drop:2", "late:2:0.4", "exception:2:6"])
+@pytest.mark.parametrize("spec", ["drop:2", "late:2:1.5", "exception:2:6"])
 def test_transient_fault_is_retried_and_the_frame_is_whole(simulator, spec):
     sim = simulator([spec])
-    cam, sleeps = _camera(sim, retries=3, timeout=0.15)
+    cam, sleeps = _camera(sim, retries=3, timeout=0.5)
     cam.trigger()
     frame = cam.read_frame()
     cam.link.close()
@@ -74,13 +74,13 @@ def test_transient_fault_is_retried_and_the_frame_is_whole(simulator, spec):
 
 @pytest.mark.parametrize("spec, error, cause", [
     ("drop:5", DeviceConnectionError, "connection dropped"),
-    ("late:5:0.4", DeviceTimeoutError, "no answer within 0.15 s"),
+    ("late:5:1.5", DeviceTimeoutError, "no answer within 0.5 s"),
     ("exception:5:6", DeviceExceptionError, "Modbus exception 6 (device busy)"),
     ("torn:5", TornFrameError, "frame changed while being read"),
 ])
 def test_persistent_fault_ends_in_one_clear_error(simulator, spec, error, cause):
     sim = simulator([spec])
-    cam, sleeps = _camera(sim, retries=2, timeout=0.15)
+    cam, sleeps = _camera(sim, retries=2, timeout=0.5)
     cam.trigger()
     with pytest.raises(error) as info:
         cam.read_frame()
@@ -139,3 +139,18 @@ def test_fault_specs_parse_and_refuse_nonsense():
     for bad in ("explode", "late:x", "exception:1:99", "drop:-1"):
         with pytest.raises(ValueError, match="fault"):
             Fault.parse(bad)
+
+
+def test_torn_fault_really_mixes_two_frames_in_one_unchecked_read(simulator):
+    sim = simulator(["torn:1"])
+    cam, _ = _camera(sim, retries=0)
+    cam.trigger()
+    block = cam.map.blocks["DEPTH"]
+    raw = cam.link.read_block(cam.device_id, block.address, block.count)   # no frame check here
+    cam.link.close()
+    first, second = _clean_frame(3, frames=1), _clean_frame(3, frames=2)
+    split = 125 * sim.fault_block
+    mixed = raw.astype(np.float32).reshape(block.shape) * np.float32(block.scale)
+    np.testing.assert_array_equal(mixed.ravel()[:split], first.depth.ravel()[:split])
+    np.testing.assert_array_equal(mixed.ravel()[split:], second.depth.ravel()[split:])
+    assert not np.array_equal(mixed, first.depth) and not np.array_equal(mixed, second.depth)

@@ -1,0 +1,115 @@
+"""Calibration (Sect. 7.3.2): the data model, the stage, and recovery of known intrinsics from rendered boards."""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from stages.acquire.calibration import (DEVICES, STAGE, Calibration, CalibrationError, DeviceCalibration, Params,
+                                        board_points, calibrate_camera, calibrate_projector, checker,
+                                        default_calibration, device_at, find_corners, pinhole, render_checkerboard,
+                                        render_split_checkerboard)
+from stages.contract import run_plan
+
+SCHEMA = Path(__file__).resolve().parents[2] / "data_schema" / "params" / "calibration.schema.json"
+PATTERN, SQUARE = (9, 6), 0.04
+
+
+def _pose(rvec, distance, offset=(0.0, 0.0)):
+    R = cv2.Rodrigues(np.array(rvec, float))[0]
+    centre = np.array([(PATTERN[0] - 1) * SQUARE / 2, (PATTERN[1] - 1) * SQUARE / 2, 0.0])
+    return R, np.array([offset[0], offset[1], distance]) - R @ centre
+
+
+POSES = [((0.35, 0.0, 0.0), 1.0), ((-0.3, 0.25, 0.1), 1.05), ((0.0, 0.4, -0.1), 1.1),
+         ((0.25, -0.35, 0.05), 1.0), ((-0.25, -0.2, 0.2), 1.1)]
+
+
+def test_arrays_round_trip_and_relative_poses():
+    c = default_calibration()
+    back = Calibration.from_arrays(c.to_arrays())
+    for n in DEVICES:
+        np.testing.assert_array_equal(back[n].K, c[n].K)
+        np.testing.assert_array_equal(back[n].t, c[n].t)
+        assert back[n].resolution == c[n].resolution
+    R, t = c.relative("tof", "flash")
+    p_tof = np.array([0.3, -0.2, 2.0])
+    p_ref = c.tof.R.T @ (p_tof - c.tof.t)
+    np.testing.assert_allclose(R @ p_tof + t, c.flash.R @ p_ref + c.flash.t)
+
+
+def test_default_geometry_in_world_frame():
+    # the simulator's rig: flash 10 cm above the colour camera, ToF 4 cm beside the flash, all looking along -z
+    c = default_calibration()
+    np.testing.assert_allclose(c.camera("flash")["position"], (0.0, 0.10, 0.0), atol=1e-12)
+    np.testing.assert_allclose(c.camera("tof")["position"], (0.04, 0.10, 0.0), atol=1e-12)
+    cam = c.camera("tof")
+    np.testing.assert_allclose(np.subtract(cam["look_at"], cam["position"]), (0, 0, -1), atol=1e-12)
+    np.testing.assert_allclose(cam["up"], (0, 1, 0), atol=1e-12)
+    assert c.flash.resolution == (768, 1024) and c.tof.resolution == (144, 176)
+    with pytest.raises(KeyError, match="unknown device"):
+        c["projector"]
+
+
+def test_stage_default_node_and_schema_defaults():
+    node = run_plan(STAGE, {}, Params())
+    calib = Calibration.from_arrays(node.arrays, node.attrs)
+    np.testing.assert_array_equal(calib.flash.K, default_calibration().flash.K)
+    assert node.attrs["devices"] == list(DEVICES)
+    schema = json.loads(SCHEMA.read_text())
+    props = schema["properties"]
+    defaults = Params().__dict__
+    assert set(props) == set(defaults)
+    for k, v in defaults.items():
+        assert props[k]["default"] == (list(v) if isinstance(v, tuple) else v), k
+    assert props["square_size"]["x-unit"] == "m"
+    with pytest.raises(ValueError, match="source"):
+        Params(source="magic")
+
+
+def test_checker_pattern_layout():
+    # dark at the board's corner squares, light outside the board
+    assert checker(-0.01, -0.01, PATTERN, SQUARE) == 1.0
+    assert checker(0.01, -0.01, PATTERN, SQUARE) == 0.0
+    assert checker(-1.0, -1.0, PATTERN, SQUARE) == 0.0
+    assert board_points(PATTERN, SQUARE)[1].tolist() == pytest.approx([SQUARE, 0.0, 0.0])
+
+
+def test_camera_intrinsics_recovered_from_rendered_boards():
+    # bench_calibration.py (full size, 10 views): focal errors <= 0.5 %, RMS ~0.1 px; here 5 small views
+    K = pinhole(300.0, (240, 320))
+    imgs = [render_checkerboard(K, *_pose(r, z), (240, 320), pattern_size=PATTERN, square_size=SQUARE,
+                                supersample=3) for r, z in POSES]
+    dev, poses, corners = calibrate_camera(imgs, pattern_size=PATTERN, square_size=SQUARE)
+    assert dev.K[0, 0] == pytest.approx(300.0, rel=0.005)
+    assert dev.K[1, 1] == pytest.approx(300.0, rel=0.005)
+    assert dev.rms < 0.3
+    R_true, t_true = _pose(*POSES[0])
+    np.testing.assert_allclose(poses[0][1], t_true, atol=0.01)
+
+
+def test_projector_recovered_from_colour_split_images():
+    cam = DeviceCalibration(pinhole(300.0, (240, 320)), np.zeros(5), np.eye(3), np.zeros(3), (240, 320))
+    proj = device_at((0.0, 0.08, 0.0), 330.0, (240, 320))  # relative to the camera (reference)
+    imgs = [render_split_checkerboard(cam.K, *_pose(r, z, (0.0, -0.04)), (240, 320), proj, pattern_size=PATTERN,
+                                      square_size=SQUARE, projector_pattern_size=(8, 5), projector_square_px=28.0,
+                                      supersample=3) for r, z in POSES]
+    est = calibrate_projector(imgs, cam, pattern_size=PATTERN, square_size=SQUARE, projector_pattern_size=(8, 5),
+                              projector_square_px=28.0, projector_resolution=(240, 320))
+    assert est.K[0, 0] == pytest.approx(330.0, rel=0.01)
+    assert est.rms < 0.3
+    np.testing.assert_allclose(est.t, proj.t, atol=0.01)
+
+
+def test_missing_board_is_a_clear_error():
+    with pytest.raises(CalibrationError, match="image 1: no 9x6 checkerboard"):
+        calibrate_camera([render_checkerboard(pinhole(300.0, (240, 320)), *_pose(*POSES[0]), (240, 320),
+                                              pattern_size=PATTERN, square_size=SQUARE, supersample=1),
+                          np.full((240, 320), 0.5), np.full((240, 320), 0.5)], pattern_size=PATTERN,
+                         square_size=SQUARE)
+    with pytest.raises(CalibrationError, match="at least 3"):
+        calibrate_camera([np.zeros((8, 8))], pattern_size=PATTERN)
+    with pytest.raises(CalibrationError):
+        find_corners(np.zeros((50, 50)), PATTERN)
