@@ -111,5 +111,6 @@ STAGE = Stage(
     plan=plan,
     kernel=kernel,
     inputs=(Input("field"),),
-    description="Propagate a wavefield to a parallel, offset or tilted plane (RS, ASM, Fourier shift, Fresnel)",
+    description="Propagate a wavefield to a parallel, offset or tilted plane "
+                "(RS, ASM, Fourier shift, Fresnel)",
 )

@@ -69,3 +69,24 @@ def test_propagate_reuses_transfer_and_matches_uncached():
     np.testing.assert_array_equal(first, second)
     propagate(u, **{**kw, "distance": 0.0124})
     assert TRANSFER_CACHE.misses == misses + 1
+
+
+def test_propagate_from_threads_agrees():
+    rng = np.random.default_rng(2)
+    u = (rng.standard_normal((4, 64, 64)) + 0j).astype(np.complex64)
+    kw = dict(pitch=8e-6, wavelength=633e-9, distance=0.0321, method="rs")
+    TRANSFER_CACHE.clear()
+    results = [None] * 4
+
+    def work(i):
+        results[i] = propagate(u[i], **kw)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert TRANSFER_CACHE.misses == 1
+    serial = propagate(u, **kw)
+    for i in range(4):
+        np.testing.assert_array_equal(results[i], serial[i])

@@ -8,7 +8,7 @@ from scipy.special import j1
 from stages.optics.camera import aperture_mask, thin_lens
 from stages.optics.propagate import propagate
 from stages.optics.sampling import SamplingError
-from stages.optics.waves import grid, spherical_wave
+from stages.optics.waves import grid
 
 
 def direct_rs(u, pitch, wavelength, z, offset):

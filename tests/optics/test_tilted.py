@@ -75,7 +75,8 @@ def test_undersampling_warns_with_numbers():
     # on-axis wave at a coarse pitch: after a 10 degree tilt its carrier sin(th)/λ = 3.5e5 1/m
     # lies beyond the Nyquist frequency 1/(2·4 µm) = 1.25e5 1/m of the tilted plane.
     u = plane_wave((64, 64), pitch=4e-6, wavelength=LAM)
-    with pytest.warns(UserWarning, match=r"undersamples: .*% .*Nyquist frequency .*1\.25e\+05.* pitch <= ") as rec:
+    pattern = r"undersamples: .*% .*Nyquist frequency .*1\.25e\+05.* pitch <= "
+    with pytest.warns(UserWarning, match=pattern) as rec:
         propagate_tilted(u, pitch=4e-6, wavelength=LAM, rotation=(0.0, th))
     msg = str(rec[0].message)
     p_max = float(msg.split("pitch <= ")[1].split(" m")[0])
