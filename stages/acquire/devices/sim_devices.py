@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .registers import RegisterRangeError, frame_checksum, load_register_map
+from .registers import RegisterRangeError, frame_checksum, load_register_map, to_words
 from .rig import Rig
 from .sim_optics import SimulatedOptics
 
@@ -53,19 +53,16 @@ class SimulatedDevices:
                   ("flash", "MASK_WIDTH"): self.rig.flash_resolution[1],
                   ("flash", "MASK_HEIGHT"): self.rig.flash_resolution[0],
                   ("flash", "FOCAL_LENGTH_PX"): self.rig.flash_focal_length_px,
-                  ("flash", "STATUS"): 1 << reg.bits.get("CHARGED", 0) if dev == "flash" else 0,
-                  ("camera", "STATUS"): 1 << reg.bits.get("READY", 0) if dev == "camera" else 0,
                   ("camera", "RESPONSE_GAMMA"): self.optics.response_gamma,
                   ("flash", "MASK_DIR"): str(self.frame_dir), ("camera", "FRAME_DIR"): str(self.frame_dir)}
+        if name == "STATUS":  # the flash starts charged, the camera ready
+            preset[dev, name] = sum(1 << reg.bits[b] for b in {"flash": ("CHARGED",), "camera": ("READY",)}.get(dev, ()))
         value = preset.get((dev, name), reg.default)
         if value is None:
             return [0] * reg.width
         if reg.type == "string":
             return reg.encode(value)
-        raw = int(round(float(value) / reg.scale))
-        from .registers import to_words
-
-        return to_words(raw, reg.type)
+        return to_words(int(round(float(value) / reg.scale)), reg.type)
 
     def sim_devices(self, action) -> list:
         """pymodbus SimDevice objects; ``action(device_name, ...)`` is the request hook."""
@@ -103,8 +100,6 @@ class SimulatedDevices:
         if reg.type == "string":
             words = reg.encode(value)
         else:
-            from .registers import to_words
-
             words = to_words(int(round(float(value) / reg.scale)), reg.type)
         self.regs[dev][reg.address:reg.address + reg.width] = words
 
