@@ -78,7 +78,8 @@ def main(argv=None) -> int:
         threaded = measure(sim.host, sim.port, a.repeat)
     print("Modbus TCP over loopback, pymodbus 3.16 sync client (target: one ToF frame < 60 ms; "
           "DEPENDENCIES.md: ~40 ms for 25,344 registers)")
-    for title, res in (("simulator in a separate process", separate), ("simulator in a thread of this process", threaded)):
+    for title, res in (("simulator in a separate process", separate),
+                       ("simulator in a thread of this process", threaded)):
         print(f"\n{title}:")
         for name, t in res.items():
             print(f"  {name:50s} {_stats(t)}")

@@ -56,7 +56,8 @@ class SimulatedDevices:
                   ("camera", "RESPONSE_GAMMA"): self.optics.response_gamma,
                   ("flash", "MASK_DIR"): str(self.frame_dir), ("camera", "FRAME_DIR"): str(self.frame_dir)}
         if name == "STATUS":  # the flash starts charged, the camera ready
-            preset[dev, name] = sum(1 << reg.bits[b] for b in {"flash": ("CHARGED",), "camera": ("READY",)}.get(dev, ()))
+            on = {"flash": ("CHARGED",), "camera": ("READY",)}.get(dev, ())
+            preset[dev, name] = sum(1 << reg.bits[b] for b in on)
         value = preset.get((dev, name), reg.default)
         if value is None:
             return [0] * reg.width
