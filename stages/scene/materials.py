@@ -91,30 +91,42 @@ def _hash01(ix: np.ndarray, iy: np.ndarray, seed: int) -> np.ndarray:
     return (h >> np.uint64(11)).astype(np.float64) / float(2**53)
 
 
-def value_noise(uv: np.ndarray, *, scale: float, octaves: int, seed: int) -> np.ndarray:
-    """Fractal value noise in [0, 1] at points ``uv`` (metres).
+#: Lattice period of :func:`value_noise` tables, cells (a power of two).
+PERIOD = 128
 
-    Octave k has lattice spacing ``scale / 2**k`` and weight ``2**-k``;
-    lattice values are hashed from (ix, iy, seed) and interpolated with a
-    smoothstep, so the result is continuous and reproducible everywhere.
+
+def lattice(seed: int, octave: int, channels: int) -> np.ndarray:
+    """Hashed lattice values, shape (channels, PERIOD, PERIOD), float64 in [0, 1)."""
+    iy, ix = np.mgrid[0:PERIOD, 0:PERIOD]
+    return np.stack([_hash01(ix, iy, (seed * 7 + c) * 131 + octave) for c in range(channels)])
+
+
+def value_noise(uv: np.ndarray, tables) -> np.ndarray:
+    """Fractal value noise in [0, 1] at points ``uv`` (already divided by the coarsest spacing).
+
+    ``tables[k]`` (from :func:`lattice`) holds octave k's lattice values; octave k
+    has spacing ``2**-k`` and weight ``2**-k``. Values are interpolated with a
+    smoothstep between lattice points, so the noise is continuous; it repeats
+    every PERIOD cells of each octave (different periods per octave, so the sum
+    does not visibly repeat). Returns shape (N, channels).
     """
-    total = np.zeros(len(uv))
+    total = 0.0
     norm = 0.0
-    for k in range(octaves):
-        p = uv / (scale / 2.0**k)
+    mask = PERIOD - 1
+    for k, table in enumerate(tables):
+        p = uv * 2.0**k
         i0 = np.floor(p)
         f = p - i0
         f = f * f * (3.0 - 2.0 * f)
         ix, iy = i0[:, 0].astype(np.int64), i0[:, 1].astype(np.int64)
-        s = seed * 131 + k
-        v00, v10 = _hash01(ix, iy, s), _hash01(ix + 1, iy, s)
-        v01, v11 = _hash01(ix, iy + 1, s), _hash01(ix + 1, iy + 1, s)
-        top = v00 + (v10 - v00) * f[:, 0]
-        bottom = v01 + (v11 - v01) * f[:, 0]
+        x0, x1, y0, y1 = ix & mask, (ix + 1) & mask, iy & mask, (iy + 1) & mask
+        fx, fy = f[:, 0], f[:, 1]
+        top = table[:, y0, x0] * (1.0 - fx) + table[:, y0, x1] * fx
+        bottom = table[:, y1, x0] * (1.0 - fx) + table[:, y1, x1] * fx
         weight = 0.5**k
-        total += weight * (top + (bottom - top) * f[:, 1])
+        total = total + weight * (top + (bottom - top) * fy)
         norm += weight
-    return total / norm
+    return (total / norm).T
 
 
 @dataclass(frozen=True)
@@ -155,11 +167,11 @@ class Noise:
             raise ValueError(f"Noise.octaves={self.octaves!r} must be >= 1")
         object.__setattr__(self, "low", _rgb(self.low, "Noise.low"))
         object.__setattr__(self, "high", _rgb(self.high, "Noise.high"))
+        channels = 3 if self.colored else 1
+        object.__setattr__(self, "_tables", [lattice(self.seed, k, channels) for k in range(int(self.octaves))])
 
     def __call__(self, uv: np.ndarray) -> np.ndarray:
-        channels = range(3) if self.colored else (0,)
-        n = np.stack([value_noise(uv, scale=self.scale, octaves=int(self.octaves), seed=self.seed * 7 + c)
-                      for c in channels], axis=-1)
+        n = value_noise(uv / self.scale, self._tables)
         n = np.clip(0.5 + self.contrast * (n - 0.5), 0.0, 1.0)
         low, high = np.asarray(self.low), np.asarray(self.high)
         return low + (high - low) * n

@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stages.scene import raycast
 from stages.scene.camera import PinholeCamera, supersample_offsets
+from stages.scene.geometry import Plane, Sphere
 from stages.scene.lights import shade
 from stages.scene.materials import _rgb
 
@@ -56,6 +58,9 @@ class Scene:
         object.__setattr__(self, "background", _rgb(self.background, "Scene.background"))
         if not self.objects:
             raise ValueError("Scene.objects is empty; add at least one Plane, Sphere or Mesh")
+        object.__setattr__(self, "_packed", raycast.pack(self.objects))
+        object.__setattr__(self, "_others", tuple(
+            k for k, o in enumerate(self.objects) if not isinstance(o, (Plane, Sphere))))
 
     def with_lights(self, lights, *, ambient=None) -> "Scene":
         """The same geometry under other ``lights`` (and ``ambient``, if given)."""
@@ -96,6 +101,12 @@ class RenderResult:
 def intersect(scene: Scene, origins, dirs):
     """Nearest hit over all primitives.
 
+    Parameters
+    ----------
+    origins : array (3,) or (N, 3)
+    dirs : array (N, 3)
+        Rays ``origins + t·dirs`` (not necessarily unit).
+
     Returns
     -------
     t : ndarray (N,)
@@ -105,12 +116,15 @@ def intersect(scene: Scene, origins, dirs):
     aux : ndarray (N, 3) or None
         Per-hit data of mesh hits (see :mod:`stages.scene.geometry`).
     """
+    dirs = np.ascontiguousarray(dirs, dtype=np.float64)
+    origins = np.ascontiguousarray(np.atleast_2d(origins), dtype=np.float64)
     n = len(dirs)
-    t_best = np.full(n, np.inf)
-    index = np.full(n, -1, dtype=np.int64)
+    t_best = np.empty(n)
+    index = np.empty(n, dtype=np.int64)
+    raycast.nearest(origins, dirs, *scene._packed, t_best, index)
     aux_best = None
-    for k, obj in enumerate(scene.objects):
-        t, aux = obj.intersect(origins, dirs)
+    for k in scene._others:
+        t, aux = scene.objects[k].intersect(origins[0] if len(origins) == 1 else origins, dirs)
         nearer = t < t_best
         t_best = np.where(nearer, t, t_best)
         index[nearer] = k
@@ -127,16 +141,20 @@ def _occluded(scene: Scene, skip: int):
     Primitive ``skip`` is left out when it is convex (a plane or sphere cannot
     shadow its own lit side).
     """
+    skip_convex = skip if getattr(scene.objects[skip], "convex", False) else -1
+
     def test(points, to_light, dist):
-        occ = np.zeros(len(points), dtype=bool)
-        active = np.arange(len(points))
-        for j, obj in enumerate(scene.objects):
-            if (j == skip and getattr(obj, "convex", False)) or active.size == 0:
-                continue
-            t, _ = obj.intersect(points[active], to_light[active])
-            blocked = t < dist[active]
-            occ[active[blocked]] = True
-            active = active[~blocked]
+        points = np.ascontiguousarray(points, dtype=np.float64)
+        to_light = np.ascontiguousarray(to_light, dtype=np.float64)
+        occ = np.empty(len(points), dtype=np.bool_)
+        raycast.any_hit(points, to_light, np.ascontiguousarray(dist, dtype=np.float64), *scene._packed,
+                        skip_convex, occ)
+        for k in scene._others:
+            active = np.flatnonzero(~occ)
+            if active.size == 0:
+                break
+            t, _ = scene.objects[k].intersect(points[active], to_light[active])
+            occ[active[t < dist[active]]] = True
         return occ
     return test
 

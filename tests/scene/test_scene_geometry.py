@@ -132,3 +132,28 @@ def test_bad_geometry_is_refused():
         PinholeCamera(focal_length_px=0.0)
     with pytest.raises(ValueError, match="Scene.objects"):
         Scene([])
+
+
+def test_compiled_caster_agrees_with_the_primitives_numpy_definitions():
+    from stages.scene.render import _occluded, intersect
+
+    rng = np.random.default_rng(7)
+    objs = [Plane.fronto(3.0, size=(2, 1.5)), Plane((0.2, 0.1, -2.0), (0.3, 0.2, 1.0), size=None),
+            Sphere((0.1, -0.2, -2.5), 0.4), Sphere((-0.4, 0.3, -1.5), 0.2),
+            Mesh([(-0.5, -0.5, -1.8), (0.5, -0.4, -2.2), (0.0, 0.6, -2.0)], [(0, 1, 2)])]
+    scene = _scene(*objs)
+    origins = rng.uniform(-0.3, 0.3, (4000, 3))
+    dirs = rng.normal(size=(4000, 3)) * [0.4, 0.4, 1.0] - [0, 0, 1.0]
+    t, index, _ = intersect(scene, origins, dirs)
+    per_object = np.stack([o.intersect(origins, dirs)[0] for o in objs])
+    # Same formulas, evaluated in another order: equal to a few ulp.
+    np.testing.assert_allclose(t, per_object.min(axis=0), rtol=1e-12)
+    hit = np.isfinite(t)
+    np.testing.assert_array_equal(index[hit], per_object.argmin(axis=0)[hit])
+    assert np.all(index[~hit] == -1) and 0.2 < hit.mean() < 1.0
+    # Any-hit shadow test: blocked iff some object other than a convex `skip` lies before `dist`.
+    dist = rng.uniform(0.5, 4.0, 4000)
+    for skip in (0, 2, 4):
+        others = [k for k in range(len(objs)) if not (k == skip and k != 4)]
+        expected = (per_object[others] < dist).any(axis=0)
+        np.testing.assert_array_equal(_occluded(scene, skip)(origins, dirs, dist), expected)

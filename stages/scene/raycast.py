@@ -1,0 +1,103 @@
+"""Compiled ray casting of planes and spheres: nearest hit and any-hit (shadow) tests.
+
+The readable definitions are the primitives' ``intersect`` methods in
+:mod:`stages.scene.geometry`; these numba loops compute the same ray
+parameters (same formulas, float64) over all rays and all planes and spheres
+of a scene in one pass, without temporaries. Meshes use their numpy method.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from stages.scene.geometry import T_MIN, Plane, Sphere
+
+_JIT = dict(nopython=True, nogil=True, cache=True)
+
+
+def pack(objects):
+    """Plane rows [c, n, e_u, e_v, half_w, half_h] (14) and sphere rows [c, r] (4), with their object indices."""
+    planes, plane_ids, spheres, sphere_ids = [], [], [], []
+    for k, obj in enumerate(objects):
+        if isinstance(obj, Plane):
+            half = (np.inf, np.inf) if obj.size is None else (0.5 * obj.size[0], 0.5 * obj.size[1])
+            planes.append(np.concatenate([obj._c, obj._n, obj._eu, obj._ev, half]))
+            plane_ids.append(k)
+        elif isinstance(obj, Sphere):
+            spheres.append(np.concatenate([obj._c, [obj.radius]]))
+            sphere_ids.append(k)
+    return (np.array(planes, dtype=np.float64).reshape(-1, 14), np.array(plane_ids, dtype=np.int64),
+            np.array(spheres, dtype=np.float64).reshape(-1, 4), np.array(sphere_ids, dtype=np.int64))
+
+
+@numba.jit(**_JIT)
+def _plane_t(p, k, ox, oy, oz, dx, dy, dz):
+    rx, ry, rz = ox - p[k, 0], oy - p[k, 1], oz - p[k, 2]
+    dn = dx * p[k, 3] + dy * p[k, 4] + dz * p[k, 5]
+    on = rx * p[k, 3] + ry * p[k, 4] + rz * p[k, 5]
+    if dn == 0.0:
+        return np.inf
+    t = -on / dn
+    if not t > T_MIN:
+        return np.inf
+    a = rx * p[k, 6] + ry * p[k, 7] + rz * p[k, 8] + t * (dx * p[k, 6] + dy * p[k, 7] + dz * p[k, 8])
+    b = rx * p[k, 9] + ry * p[k, 10] + rz * p[k, 11] + t * (dx * p[k, 9] + dy * p[k, 10] + dz * p[k, 11])
+    if abs(a) <= p[k, 12] and abs(b) <= p[k, 13]:
+        return t
+    return np.inf
+
+
+@numba.jit(**_JIT)
+def _sphere_t(s, k, ox, oy, oz, dx, dy, dz):
+    rx, ry, rz = ox - s[k, 0], oy - s[k, 1], oz - s[k, 2]
+    a = dx * dx + dy * dy + dz * dz
+    b = dx * rx + dy * ry + dz * rz
+    c = rx * rx + ry * ry + rz * rz - s[k, 3] * s[k, 3]
+    disc = b * b - a * c
+    if disc < 0.0:
+        return np.inf
+    root = np.sqrt(disc)
+    t = (-b - root) / a
+    if not t > T_MIN:
+        t = (-b + root) / a
+    return t if t > T_MIN else np.inf
+
+
+@numba.jit(**_JIT)
+def nearest(origins, dirs, planes, plane_ids, spheres, sphere_ids, t_out, index_out):
+    """Nearest plane/sphere hit of each ray; ``origins`` is (1, 3) (shared) or (N, 3)."""
+    shared = origins.shape[0] == 1
+    for i in range(dirs.shape[0]):
+        j = 0 if shared else i
+        ox, oy, oz = origins[j, 0], origins[j, 1], origins[j, 2]
+        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        best, k_best = np.inf, -1
+        for k in range(planes.shape[0]):
+            t = _plane_t(planes, k, ox, oy, oz, dx, dy, dz)
+            if t < best:
+                best, k_best = t, plane_ids[k]
+        for k in range(spheres.shape[0]):
+            t = _sphere_t(spheres, k, ox, oy, oz, dx, dy, dz)
+            if t < best:
+                best, k_best = t, sphere_ids[k]
+        t_out[i], index_out[i] = best, k_best
+
+
+@numba.jit(**_JIT)
+def any_hit(origins, dirs, dist, planes, plane_ids, spheres, sphere_ids, skip, out):
+    """``out[i]`` = some plane/sphere other than object ``skip`` is hit at 0 < t < dist[i]."""
+    for i in range(dirs.shape[0]):
+        ox, oy, oz = origins[i, 0], origins[i, 1], origins[i, 2]
+        dx, dy, dz = dirs[i, 0], dirs[i, 1], dirs[i, 2]
+        hit = False
+        for k in range(planes.shape[0]):
+            if plane_ids[k] != skip and _plane_t(planes, k, ox, oy, oz, dx, dy, dz) < dist[i]:
+                hit = True
+                break
+        if not hit:
+            for k in range(spheres.shape[0]):
+                if sphere_ids[k] != skip and _sphere_t(spheres, k, ox, oy, oz, dx, dy, dz) < dist[i]:
+                    hit = True
+                    break
+        out[i] = hit
