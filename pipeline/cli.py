@@ -96,7 +96,8 @@ def _run(a) -> int:
                  progress=False if a.no_progress else None)
     for sid, n in result.record["stages"].items():
         state = n.get("state")
-        what = "cached" if state == "cached" else f"{n.get('computed', 0)}/{n.get('tiles', 0)} tiles computed"
+        what = state if state == "cached" or state.startswith("same") else \
+            f"{n.get('computed', 0)}/{n.get('tiles', 0)} tiles computed"
         print(f"{sid:<16} {what:<26} {n['key'][:12]}")
     for path in result.record.get("exports", []):
         print(f"wrote {path}")
@@ -111,7 +112,11 @@ def _export(a) -> int:
     from .views import StoredNode
 
     st = Store(a.store or wfmod.DEFAULT_STORE)
-    node = StoredNode(st.find_node(a.ref))
+    path = st.find_node(a.ref)
+    if not (path / "_SEALED").is_file():
+        raise UserError(f"node {a.ref!r} is not complete (not sealed); run its workflow first "
+                        f"(`holoflow status WORKFLOW` shows its tiles)")
+    node = StoredNode(path)
     if a.array not in node.arrays:
         raise UserError(f"node {a.ref!r} has no array {a.array!r}; its arrays: {', '.join(node.arrays)}")
     try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 import threading
 
@@ -18,10 +19,13 @@ class Progress:
         from tqdm import tqdm
 
         width = max((len(s) for s in stages), default=0)
+        size = shutil.get_terminal_size((100, 24))
+        # a fresh pty may report 0 x 0, and tqdm hides bars below the last row
+        ncols, nrows = (size.columns if size.columns >= 40 else 100), max(size.lines, len(stages) + 2, 24)
         for pos, (sid, (total, missing)) in enumerate(stages.items()):
             self._bars[sid] = tqdm(total=total, initial=total - missing, desc=sid.ljust(width),
-                                   unit="tile", position=pos, leave=True, file=sys.stderr,
-                                   dynamic_ncols=True)
+                                   unit="tile", position=pos, leave=True, file=sys.stderr, ncols=ncols,
+                                   nrows=nrows)
 
     def update(self, stage_id: str) -> None:
         bar = self._bars.get(stage_id)

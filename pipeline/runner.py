@@ -182,10 +182,15 @@ def _stage_record(st, r) -> dict:
 def _plan_all(wf, st, resolved, record, events, locks, log):
     jobs, missing = [], {}
     default_store = wfmod.DEFAULT_STORE
+    planned = {}
     for sid, r in resolved.items():
         node = Node(st.node_path(r.spec.stage.name, r.key))
         label = f"{r.spec.stage.name}/{r.key[:12]}"
         rec = record["stages"][sid]
+        if r.key in planned:  # two stage ids computing the same node: compute it once
+            rec["state"] = f"same node as {planned[r.key]}"
+            continue
+        planned[r.key] = sid
         if node.sealed:
             rec["state"] = "cached"
             _check_exports(sid, r, StoredNode(node.path).arrays)

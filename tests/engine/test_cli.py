@@ -88,3 +88,15 @@ def test_device_forwards_argv(cli, monkeypatch):
     monkeypatch.setitem(sys.modules, "stages.acquire.devices.simulator", fake)
     code, _, _ = cli("device", "serve", "--port", "5020")
     assert code == 3 and seen == [["serve", "--port", "5020"]]
+
+
+def test_progress_bars_when_enabled(capsys):
+    from pipeline.progress import Progress
+
+    bars = Progress({"scene": (4, 3), "depth": (2, 2)}, enabled=True)
+    for _ in range(3):
+        bars.update("scene")
+    bars.close()
+    err = capsys.readouterr().err
+    assert "scene: 100%" in err and "4/4" in err and "depth:   0%" in err and "0/2" in err
+    assert not Progress({"scene": (1, 1)}, enabled=False)._bars

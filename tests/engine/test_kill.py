@@ -83,3 +83,22 @@ def test_sigkill_resume_is_bit_identical(workdir, write_workflow):
         assert resumed[sid].key == reference[sid].key
         a, b = resumed[sid]["values"], reference[sid]["values"]
         assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_ctrl_c_stops_cleanly_and_resumes(workdir, write_workflow):
+    wf = write_workflow({"src": STAGES["src"]})
+    store = workdir / "store"
+    proc = subprocess.Popen(holoflow_cmd("run", wf, "--no-progress"), cwd=workdir, env=env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(markers(store)) < 10 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGINT)
+    err = proc.communicate(timeout=60)[1]
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "holoflow: interrupted; run the same command again to resume"
+    assert not list(store.glob("nodes/*/*/*.lock"))  # released on the way out
+    done = markers(store)
+    assert 10 <= len(done) < N
+    rerun = pipeline.run(wf, progress=False)
+    assert rerun.computed_tiles == {"src": N - len(done)}

@@ -148,3 +148,12 @@ def test_node_attrs_follow_node_schema(workdir, write_workflow):
         prov = attrs["holoflow"]
         # the key in the attrs is recomputable from the provenance beside it
         assert node_key(**{k: prov[k] for k in ("stage", "version", "params", "inputs", "sources")}) == prov["key"]
+
+
+def test_two_stage_ids_with_the_same_key_share_one_node(workdir, write_workflow):
+    stages = two_stage()
+    stages["again"] = dict(stages["twice"])
+    run = pipeline.run(write_workflow(stages))
+    assert run["again"].key == run["twice"].key
+    assert run.record["stages"]["again"]["state"] == "same node as twice"
+    np.testing.assert_array_equal(run["again"]["values"], run["twice"]["values"])
