@@ -77,17 +77,26 @@ def test_checker_pattern_layout():
     assert board_points(PATTERN, SQUARE)[1].tolist() == pytest.approx([SQUARE, 0.0, 0.0])
 
 
-def test_camera_intrinsics_recovered_from_rendered_boards():
-    # bench_calibration.py (full size, 10 views): focal errors <= 0.5 %, RMS ~0.1 px; here 5 small views
+@pytest.fixture(scope="module")
+def board_images():
     K = pinhole(300.0, (240, 320))
-    imgs = [render_checkerboard(K, *_pose(r, z), (240, 320), pattern_size=PATTERN, square_size=SQUARE,
-                                supersample=3) for r, z in POSES]
-    dev, poses, corners = calibrate_camera(imgs, pattern_size=PATTERN, square_size=SQUARE)
+    return [render_checkerboard(K, *_pose(r, z - 0.3), (240, 320), pattern_size=PATTERN, square_size=SQUARE,
+                                supersample=2) for r, z in POSES]
+
+
+def test_camera_intrinsics_recovered_from_rendered_boards(board_images):
+    # bench_calibration.py (full size, 10 views, distortion estimated): focal errors <= 0.5 %, RMS ~0.1 px.
+    # Here 5 small views: with distortion fixed at zero the focal length is within 0.5 %; estimating the
+    # five distortion terms from so few corners costs accuracy (measured 0.1-1.7 %), so 2 % there.
+    dev, poses, _ = calibrate_camera(board_images, pattern_size=PATTERN, square_size=SQUARE, distortion=False)
     assert dev.K[0, 0] == pytest.approx(300.0, rel=0.005)
     assert dev.K[1, 1] == pytest.approx(300.0, rel=0.005)
     assert dev.rms < 0.3
-    R_true, t_true = _pose(*POSES[0])
-    np.testing.assert_allclose(poses[0][1], t_true, atol=0.01)
+    np.testing.assert_array_equal(dev.dist, 0.0)
+    np.testing.assert_allclose(poses[0][1], _pose(POSES[0][0], POSES[0][1] - 0.3)[1], atol=0.005)
+    dev, _, _ = calibrate_camera(board_images, pattern_size=PATTERN, square_size=SQUARE)
+    assert dev.K[0, 0] == pytest.approx(300.0, rel=0.02)
+    assert dev.rms < 0.3
 
 
 def test_projector_recovered_from_colour_split_images():
@@ -95,7 +104,7 @@ def test_projector_recovered_from_colour_split_images():
     proj = device_at((0.0, 0.08, 0.0), 330.0, (240, 320))  # relative to the camera (reference)
     imgs = [render_split_checkerboard(cam.K, *_pose(r, z, (0.0, -0.04)), (240, 320), proj, pattern_size=PATTERN,
                                       square_size=SQUARE, projector_pattern_size=(8, 5), projector_square_px=28.0,
-                                      supersample=3) for r, z in POSES]
+                                      supersample=2) for r, z in POSES]
     est = calibrate_projector(imgs, cam, pattern_size=PATTERN, square_size=SQUARE, projector_pattern_size=(8, 5),
                               projector_square_px=28.0, projector_resolution=(240, 320))
     assert est.K[0, 0] == pytest.approx(330.0, rel=0.01)

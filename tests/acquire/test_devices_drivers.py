@@ -81,7 +81,10 @@ def test_png_frames_linearise_to_the_simulated_exposure(sim, link):
     cam.configure(resolution=(24, 32), focal_length_px=28.0, exposure=0.5)
     cam.move_to(0.01, -0.02, sensor_shift=(1.5, -0.5))
     img = cam.capture()
+    z = cam.capture(linear=False)                       # stored values through the response curve
     cam.move_to(0.0, 0.0)
+    assert cam.read("RESPONSE_GAMMA") == pytest.approx(2.2)
+    np.testing.assert_allclose(z**2.2, img, atol=1e-5)
     expected = sim.devices.optics.colour_exposure(
         sim.devices.rig.camera("camera", position=(0.01, -0.02, 0.0), focal_length_px=28.0, resolution=(24, 32),
                                principal_point=(15.5 + 1.5, 11.5 - 0.5)), exposure=0.5, flash=False)

@@ -59,11 +59,13 @@ class ColourCamera(Device):
         for name, v in values.items():
             self.write(name, v)
 
-    def capture(self) -> np.ndarray:
-        """Expose one frame (an armed flash fires with it) -> linear RGB (h, w, 3) float32.
+    def capture(self, *, linear: bool = True) -> np.ndarray:
+        """Expose one frame (an armed flash fires with it) -> RGB (h, w, 3) float32 in [0, 1].
 
-        PNG frames are linearised with the published response curve
-        (RESPONSE_GAMMA); values at saturation stay 1.
+        ``linear``: PNG frames are linearised with the published response curve
+        (RESPONSE_GAMMA), values at saturation stay 1; ``False`` returns the
+        pixel values z as stored (for recovering the response from an exposure
+        series, Sect. 7.5.2). DNG frames are linear either way.
         """
         before = int(self.read("FRAME_NUMBER"))
         self.write("CAPTURE", 1)
@@ -79,10 +81,10 @@ class ColourCamera(Device):
             return None
 
         r = self.wait_until("colour capture", done, timeout=self.capture_timeout)
-        return self.read_frame(int(r["FRAME_NUMBER"]), "dng" if int(r["FORMAT"]) == 1 else "png16")
+        return self.read_frame(int(r["FRAME_NUMBER"]), "dng" if int(r["FORMAT"]) == 1 else "png16", linear=linear)
 
-    def read_frame(self, number: int, fmt: str) -> np.ndarray:
-        """Frame file ``number`` of FRAME_DIR -> linear RGB (h, w, 3) float32 in [0, 1]."""
+    def read_frame(self, number: int, fmt: str, *, linear: bool = True) -> np.ndarray:
+        """Frame file ``number`` of FRAME_DIR -> RGB (h, w, 3) float32 in [0, 1] (see :meth:`capture`)."""
         from stages.acquire.devices.sim_devices import frame_path
 
         path = frame_path(Path(self.read("FRAME_DIR")), number, fmt)
@@ -94,6 +96,8 @@ class ColourCamera(Device):
             z = read_image(path)
         except ImageFileError as exc:
             raise CameraError(f"camera frame {number}: {exc}") from None
+        if not linear:
+            return np.clip(z[..., :3], 0.0, 1.0).astype(np.float32)
         gamma = float(self.read("RESPONSE_GAMMA"))
         return (np.clip(z[..., :3], 0.0, 1.0) ** gamma).astype(np.float32)
 
