@@ -141,14 +141,20 @@ def _write_hci(path: Path, lightfield: np.ndarray, attrs: dict) -> Path:
 
 
 def write_exports(wf, store, resolved, events) -> list[str]:
-    """Write every stage's ``exports:`` from its sealed node; returns the paths written."""
+    """Write every stage's ``exports:`` from its sealed node; returns the paths written.
+
+    Stages whose node is not sealed are skipped (after a failed run, the
+    stages that did finish still get their files).
+    """
+    from .store import SEALED
     from .views import StoredNode
 
     written = []
     for sid, r in resolved.items():
-        if not r.spec.exports:
+        path = store.node_path(r.spec.stage.name, r.key)
+        if not r.spec.exports or not (path / SEALED).is_file():
             continue
-        node = StoredNode(store.node_path(r.spec.stage.name, r.key))
+        node = StoredNode(path)
         for i, exp in enumerate(r.spec.exports):
             paths = export_array(node.arrays[exp["array"]], node.attrs, exp, where=f"stages.{sid}.exports[{i}]")
             for p in paths:

@@ -162,6 +162,11 @@ def run(workflow_or_path, store=None, overrides=None, executor=None, *, progress
     except BaseException as exc:
         record["status"] = "failed"
         record["error"] = f"{type(exc).__name__}: {exc}"
+        if not isinstance(exc, KeyboardInterrupt):
+            try:  # what did finish still gets its files
+                record["exports"] = write_exports(wf, st, resolved, events)
+            except Exception as export_exc:  # the first error is the one to report
+                events.emit("error", kind=type(export_exc).__name__, message=str(export_exc))
         events.emit("error", kind=type(exc).__name__, message=str(exc),
                     traceback=None if isinstance(exc, UserError) else traceback.format_exc())
         raise

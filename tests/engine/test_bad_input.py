@@ -126,3 +126,12 @@ def test_console_script_gives_one_line_and_exit_2(populated, workdir):
     (workdir / "bad.yaml").write_text("stages: [")
     result = run_subprocess("run", "bad.yaml", cwd=workdir)
     assert_user_error((result.returncode, result.stdout, result.stderr), populated, "malformed YAML")
+
+
+def test_a_bug_in_a_stage_keeps_its_traceback(workdir, write_workflow):
+    stages = two_stage()
+    stages["twice"]["params"]["factor"] = -1  # the toy stage raises RuntimeError: a bug, not a user error
+    write_workflow(stages)
+    result = run_subprocess("run", "wf.yaml", "--no-progress", cwd=workdir)
+    assert result.returncode == 1
+    assert "Traceback" in result.stderr and "a bug on purpose" in result.stderr

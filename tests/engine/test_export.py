@@ -90,3 +90,13 @@ def test_hci_format_uses_write_hci(workdir, monkeypatch):
     assert (folder / "lf.npy").is_file() and calls == [((2, 2, 4, 4, 3), {"grid": [2, 2]})]
     export_array(LazyArray(lf), {"grid": [2, 2]}, {"array": "lf", "to": "out/hci", "format": "hci"})  # replaces
     assert [p.name for p in (workdir / "out").iterdir()] == ["hci"]
+
+
+def test_finished_stages_export_even_when_a_later_stage_fails(workdir, write_workflow):
+    stages = {"r": {"uses": toy("ramp"), "params": {"shape": [8, 8], "tile": [8, 8]},
+                    "exports": [{"array": "values", "to": "out/r.npy"}]},
+              "bad": {"uses": toy("scale"), "inputs": {"src": "r"}, "params": {"factor": -1},
+                      "exports": [{"array": "values", "to": "out/bad.npy"}]}}
+    with pytest.raises(RuntimeError, match="a bug on purpose"):
+        pipeline.run(write_workflow(stages))
+    assert (workdir / "out" / "r.npy").is_file() and not (workdir / "out" / "bad.npy").exists()

@@ -22,6 +22,8 @@ def plan(inputs, p):
 
 
 def kernel(tile, inputs, p):
+    if p.factor < 0:
+        raise RuntimeError("negative factor: a bug on purpose")
     if p.sleep:
         time.sleep(p.sleep)
     return {"values": inputs["src"].arrays["values"][tile.regions["values"]] * p.factor}
