@@ -57,7 +57,10 @@ class StoredArray:
         try:
             return np.asarray(self._array[key])
         except (ValueError, RuntimeError) as exc:
-            bad = corrupt_chunks(self._array)
+            text = str(exc).lower()
+            if "checksum" not in text and "decompress" not in text and "zstd" not in text:
+                raise
+            bad = corrupt_chunks(self._array, key)
             if not bad:
                 raise
             raise drop_chunks(self._node_path, self._name, bad) from exc
@@ -89,11 +92,31 @@ def array_names(group) -> list[str]:
         return [name for name, _ in group.arrays()]
 
 
-def corrupt_chunks(array) -> list[tuple[int, ...]]:
-    """Chunk coordinates of ``array`` whose stored bytes fail to decode."""
-    grid = [math.ceil(s / c) for s, c in zip(array.shape, array.chunks)]
+def _chunk_ranges(shape, chunks, key):
+    """Per axis, the chunk indices a basic index ``key`` touches (all of them if it is not basic)."""
+    full = [range(math.ceil(s / c)) for s, c in zip(shape, chunks)]
+    key = key if isinstance(key, tuple) else (key,)
+    if any(k is Ellipsis for k in key):
+        i = key.index(Ellipsis)
+        key = key[:i] + (slice(None),) * (len(shape) - len(key) + 1) + key[i + 1:]
+    if len(key) > len(shape) or not all(isinstance(k, (slice, int, np.integer)) for k in key):
+        return full
+    out = []
+    for axis, (n, c) in enumerate(zip(shape, chunks)):
+        k = key[axis] if axis < len(key) else slice(None)
+        if isinstance(k, slice):
+            start, stop, _ = k.indices(n)
+            out.append(range(start // c, (max(stop, start + 1) - 1) // c + 1) if stop > start else range(0))
+        else:
+            i = int(k) % n
+            out.append(range(i // c, i // c + 1))
+    return out
+
+
+def corrupt_chunks(array, key=Ellipsis) -> list[tuple[int, ...]]:
+    """Chunk coordinates of ``array`` touched by ``key`` whose stored bytes fail to decode."""
     bad = []
-    for coords in itertools.product(*[range(n) for n in grid]):
+    for coords in itertools.product(*_chunk_ranges(array.shape, array.chunks, key)):
         region = tuple(slice(i * c, min((i + 1) * c, s)) for i, c, s in zip(coords, array.chunks, array.shape))
         try:
             array[region]
