@@ -138,40 +138,54 @@ def _propagate_same_grid(field, pitch, wavelength, distance, method, padding, of
         sampling.check_rs(shape, pitch, wavelength, distance, offset)
     elif method == "fourier_shift":
         sampling.check_fourier_shift(shape, padded, pitch, wavelength, distance, offset, padding)
-    h = transfer_function(method, shape, padded, pitch, wavelength, distance, offset, dtype)
+    # The spectrum is kept transposed (x frequencies along rows: contiguous FFTs on both
+    # passes), so ask for the transfer function of the transposed problem, which is H.T.
+    x0, y0 = offset
+    h = transfer_function(method, shape[::-1], padded[::-1], pitch[::-1], wavelength, distance,
+                          (y0, x0), dtype)
     out = np.empty(field.shape, dtype)
     for index in np.ndindex(field.shape[:-2]):
         out[index] = apply_transfer(field[index], h, padded, dtype)
     return out
 
 
-def apply_transfer(plane, h, padded, dtype):
-    """ifft2(fft2(pad(plane)) · h) cropped to the plane's shape (pruned FFTs).
+def apply_transfer(plane, h_t, padded, dtype):
+    """ifft2(fft2(pad(plane)) · H) cropped to the plane's shape, with pruned, transposed FFTs.
 
     Parameters
     ----------
     plane : ndarray (ny, nx)
         Field, placed at the top-left corner of the (my, mx) zero-padded grid.
-    h : ndarray (my, mx) or tuple (hy, hx)
-        Transfer function in unshifted FFT order, or its separable factors.
+    h_t : ndarray (mx, my) or tuple (hx (mx,), hy (my,))
+        The transfer function H in unshifted FFT order, *transposed* (x
+        frequency along the first axis), or its separable factors.
     padded : (my, mx)
     dtype : complex dtype of the computation.
 
     Returns
     -------
     ndarray (ny, nx) of ``dtype``
+
+    Notes
+    -----
+    Only the ny non-zero rows are transformed along x, and only ny rows are
+    transformed back: 3/4 of the work of a full padded FFT pair. The spectrum
+    lives transposed so that both passes run over contiguous lines.
     """
     ny, nx = plane.shape
     my, mx = padded
-    w = scipy.fft.fft(np.asarray(plane, dtype=dtype), n=mx, axis=1, workers=-1)
-    spec = scipy.fft.fft(w, n=my, axis=0, overwrite_x=True, workers=-1)
+    w = scipy.fft.fft(np.asarray(plane, dtype=dtype), n=mx, axis=1, workers=-1)    # (ny, mx)
+    wt = np.ascontiguousarray(w.T)                                                  # (mx, ny)
     del w
-    if isinstance(h, tuple):
-        spec *= h[0][:, None]
-        spec *= h[1][None, :]
+    spec = scipy.fft.fft(wt, n=my, axis=1, workers=-1)                              # (mx, my)
+    del wt
+    if isinstance(h_t, tuple):
+        spec *= h_t[0][:, None]
+        spec *= h_t[1][None, :]
     else:
-        spec *= h
-    spec = scipy.fft.ifft(spec, axis=0, overwrite_x=True, workers=-1)
-    rows = scipy.fft.ifft(spec[:ny], axis=1, overwrite_x=False, workers=-1)
+        spec *= h_t
+    spec = scipy.fft.ifft(spec, axis=1, overwrite_x=True, workers=-1)
+    rows = np.ascontiguousarray(spec[:, :ny].T)                                     # (ny, mx)
+    del spec
+    rows = scipy.fft.ifft(rows, axis=1, overwrite_x=True, workers=-1)
     return rows[:, :nx]
-

@@ -5,7 +5,10 @@ field (frequencies ``scipy.fft.fftfreq(m, pitch)``, zero frequency at index 0):
 
     X = fft2(pad(u)); u_z = crop(ifft2(X * H))
 
-is the field ``u`` propagated by ``distance``. All phases are computed in
+is the field ``u`` propagated by ``distance``. Every builder treats the two
+axes alike, so the transfer function of the transposed problem (shape,
+padding, pitch and offset swapped) is H.T: ``propagate`` asks for that, since it
+keeps the spectrum transposed. All phases are computed in
 float64 (the large k·z part reduced modulo 2π) and stored in the requested
 complex dtype.
 """
