@@ -217,7 +217,7 @@ def render_checkerboard(K, R, t, resolution, *, pattern_size=(9, 6), square_size
 
 
 def render_split_checkerboard(K, R, t, resolution, projector: DeviceCalibration, *, pattern_size=(9, 6),
-                              square_size=0.025, projector_pattern_size=(7, 4), projector_square_px=80.0,
+                              square_size=0.025, projector_pattern_size=(8, 5), projector_square_px=100.0,
                               dist=None, supersample: int = 4, ambient: float = 0.3, flash: float = 0.6):
     """Colour image (h, w, 3) of the colour-split calibration target of Sect. 7.3.2.
 
@@ -277,7 +277,7 @@ def find_corners(image, pattern_size) -> np.ndarray:
     return c
 
 
-def calibrate_camera(images, *, pattern_size=(9, 6), square_size=0.025):
+def calibrate_camera(images, *, pattern_size=(9, 6), square_size=0.025, distortion: bool = True):
     """Intrinsics and distortion of a camera from checkerboard images.
 
     Parameters
@@ -288,6 +288,9 @@ def calibrate_camera(images, *, pattern_size=(9, 6), square_size=0.025):
         Inner corners per row and column.
     square_size : float
         Side of a printed square (m).
+    distortion : bool
+        Estimate the distortion (k1, k2, p1, p2, k3); False fixes it at zero
+        (rectified images).
 
     Returns
     -------
@@ -303,10 +306,17 @@ def calibrate_camera(images, *, pattern_size=(9, 6), square_size=0.025):
         raise CalibrationError(f"calibrate_camera needs at least 3 checkerboard images, got {len(images)}")
     grey = [im.mean(-1) if im.ndim == 3 else im for im in images]
     h, w = grey[0].shape
-    corners = [find_corners(g, pattern_size) for g in grey]
+    corners = []
+    for i, g in enumerate(grey):
+        try:
+            corners.append(find_corners(g, pattern_size))
+        except CalibrationError as e:
+            raise CalibrationError(f"checkerboard image {i}: {e}") from None
     obj = board_points(pattern_size, square_size)
+    flags = 0 if distortion else (cv2.CALIB_FIX_K1 | cv2.CALIB_FIX_K2 | cv2.CALIB_FIX_K3
+                                  | cv2.CALIB_ZERO_TANGENT_DIST)
     rms, K, dist, rv, tv = cv2.calibrateCamera([obj] * len(corners), [c[:, None, :] for c in corners],
-                                               (w, h), None, None)
+                                               (w, h), None, None, flags=flags)
     poses = [(cv2.Rodrigues(r)[0], np.ravel(tt)) for r, tt in zip(rv, tv)]
     return DeviceCalibration(K, dist.ravel()[:5], np.eye(3), np.zeros(3), (h, w), float(rms)), poses, corners
 
@@ -338,7 +348,7 @@ def split_channels(image, *, printed_channel="red", projected_channel="blue"):
 
 
 def calibrate_projector(split_images, camera: DeviceCalibration, *, pattern_size=(9, 6), square_size=0.025,
-                        projector_pattern_size=(7, 4), projector_square_px=80.0, projector_resolution=(768, 1024),
+                        projector_pattern_size=(8, 5), projector_square_px=100.0, projector_resolution=(768, 1024),
                         printed_channel="red", projected_channel="blue") -> DeviceCalibration:
     """The flash unit's projector from colour-split checkerboard images (one per plane position).
 
@@ -429,8 +439,8 @@ class Params:
     split_images: tuple = ()
     pattern_size: tuple = (9, 6)
     square_size: float = 0.025
-    projector_pattern_size: tuple = (7, 4)
-    projector_square_px: float = 80.0
+    projector_pattern_size: tuple = (8, 5)
+    projector_square_px: float = 100.0
     projector_resolution: tuple = (768, 1024)
     printed_channel: str = "red"
     projected_channel: str = "blue"
