@@ -133,9 +133,8 @@ def test_thin_lens_focuses_airy_pattern():
     row = inten[n // 2, n // 2:]
     first_min = np.argmax((row[1:-1] < row[:-2]) & (row[1:-1] < row[2:])) + 1
     assert abs(first_min * p - 1.22 * lam * f / diam) <= p
-    # analytic peak: |(π a² / (λ f))|² (Fraunhofer, unit plane wave); the sampled disk's
-    # area replaces π a² (the staircase is part of the input, not of the propagation)
-    area = np.sum(aperture_mask((n, n), pitch=p, size=diam)) * p * p
+    # analytic peak (Fraunhofer, unit plane wave): (π a² / (λ f))²
+    area = np.pi * (diam / 2) ** 2
     peak = (area / (lam * f)) ** 2
     assert abs(inten[n // 2, n // 2] / peak - 1) < 0.01
     # and the ring profile is the Airy pattern within 2 % of the peak near the core
