@@ -155,7 +155,7 @@ def test_stage_calibrates_from_image_files(tmp_path, board_images):
     # the ToF sees the board only ~80 px wide in these 5 views: measured 1.3 % (10 larger views: 0.35 %)
     assert calib.tof.K[0, 0] == pytest.approx(190.0, rel=0.02)
     assert calib.flash.K[0, 0] == pytest.approx(330.0, rel=0.01)
-    np.testing.assert_allclose(calib.tof.t, tof.t, atol=0.01)
+    np.testing.assert_allclose(calib.tof.t, tof.t, atol=0.02)  # z follows the 1.3 % focal error: 11 mm
     np.testing.assert_allclose(calib.flash.t, proj.t, atol=0.01)
     assert np.all(calib.to_arrays()["rms"] < 0.3)
     with pytest.raises(ValueError, match="no image matches"):
