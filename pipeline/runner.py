@@ -198,7 +198,8 @@ def _plan_all(wf, st, resolved, record, events, locks, log):
         planned[r.key] = sid
         if node.sealed:
             rec["state"] = "cached"
-            _check_exports(sid, r, StoredNode(node.path).arrays)
+            if r.spec.exports:
+                _check_exports(sid, r, StoredNode(node.path).arrays)
             events.emit("node", node=sid, key=r.key, status="cached")
             continue
         store_arg = "" if st.root == Path(default_store).absolute() else f" --store {st.root}"
@@ -220,6 +221,10 @@ def _plan_all(wf, st, resolved, record, events, locks, log):
             raise StageError(f"stages.{sid}: the plan of stage {r.spec.stage.name!r} is not one chunk per "
                              f"tile: {errors[0]} (a bug in the stage)")
         _check_exports(sid, r, plan.arrays)
+        if node.exists and not node.matches(plan):
+            # an unsealed template from a stage that changed its plan without a version bump
+            events.emit("node_discarded", node=sid, key=r.key, reason="layout differs from the plan")
+            node.discard()
         if node.exists:
             swept = sweep_partials(node.path)
             status = "partial"

@@ -24,7 +24,7 @@ import numpy as np
 from .errors import StageError, UserError
 from .events import EventLog
 from .store import Node, tile_name
-from .views import StoredNode, open_group
+from .views import StoredNode, identity, open_group
 
 
 @dataclass(frozen=True)
@@ -57,17 +57,19 @@ def _stage_and_params(job: NodeJob):
 def _inputs(job: NodeJob) -> dict:
     out = {}
     for slot, path in job.inputs.items():
-        view = _INPUTS.get(path)
+        ident = identity(path)
+        view = _INPUTS.get(ident)
         if view is None:
-            view = _INPUTS[path] = StoredNode(path)
+            view = _INPUTS[ident] = StoredNode(path)
         out[slot] = view
     return out
 
 
 def _writer(node_path: str, name: str):
-    arr = _WRITERS.get((node_path, name))
+    ident = (identity(node_path), name)
+    arr = _WRITERS.get(ident)
     if arr is None:
-        arr = _WRITERS[(node_path, name)] = open_group(node_path)[name].with_config({"write_empty_chunks": True})
+        arr = _WRITERS[ident] = open_group(node_path)[name].with_config({"write_empty_chunks": True})
     return arr
 
 

@@ -20,6 +20,7 @@ the node attrs under ``holoflow.arrays.<name>.codecs``.
 from __future__ import annotations
 
 import os
+import shutil
 import time
 import uuid
 from pathlib import Path
@@ -192,6 +193,26 @@ class Node:
         (tmp / TILES).mkdir()
         os.replace(tmp, self.path)
         return arrays
+
+    def matches(self, plan) -> bool:
+        """Whether the stored arrays have the plan's names, shapes, dtypes and chunks."""
+        group = zarr.open_group(str(self.path), mode="r")
+        stored = group.attrs.get("holoflow", {}).get("arrays", {})
+        if set(stored) != set(plan.arrays):
+            return False
+        for name, spec in plan.arrays.items():
+            arr = group[name]
+            if (tuple(arr.shape), tuple(arr.chunks), str(arr.dtype)) != (spec.shape, spec.chunks, spec.dtype):
+                return False
+        return True
+
+    def discard(self) -> None:
+        """Remove an unsealed node (moved aside first, so no reader sees half a folder)."""
+        if self.sealed:
+            raise RuntimeError(f"refusing to discard sealed node {self.path}")
+        aside = self.path.with_name(f"{self.path.name}.{uuid.uuid4().hex[:12]}.discarded{PARTIAL}")
+        os.replace(self.path, aside)
+        shutil.rmtree(aside, ignore_errors=True)
 
     def mark(self, index, seconds: float) -> None:
         atomic_write_bytes(self.path / TILES / tile_name(index), f'{{"s": {seconds:.6f}}}'.encode())

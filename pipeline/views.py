@@ -12,6 +12,7 @@ recomputes exactly that tile.
 from __future__ import annotations
 
 import itertools
+import os
 import math
 import warnings
 from pathlib import Path
@@ -25,16 +26,28 @@ from .store import TILES, Node, tile_name
 _OPEN = {}
 
 
+def identity(path: str) -> tuple:
+    """Which template instance is at ``path`` (inode and mtime of its zarr.json).
+
+    A node folder rebuilt at the same path (discarded template) gets a new
+    identity, so per-process caches never write through stale metadata.
+    """
+    st = os.stat(os.path.join(path, "zarr.json"))
+    return (path, st.st_ino, st.st_mtime_ns)
+
+
 def open_group(path: str):
-    """The zarr group at ``path``, cached per process (workers reuse it across tiles)."""
-    group = _OPEN.get(path)
+    """The zarr group at ``path``, cached per process and template instance (workers reuse it)."""
+    ident = identity(path)
+    group = _OPEN.get(ident)
     if group is None:
-        group = _OPEN[path] = zarr.open_group(path, mode="r+")
+        group = _OPEN[ident] = zarr.open_group(path, mode="r+")
     return group
 
 
 def forget(path: str) -> None:
-    _OPEN.pop(str(path), None)
+    for ident in [i for i in _OPEN if i[0] == str(path)]:
+        del _OPEN[ident]
 
 
 class StoredArray:

@@ -157,3 +157,26 @@ def test_two_stage_ids_with_the_same_key_share_one_node(workdir, write_workflow)
     assert run["again"].key == run["twice"].key
     assert run.record["stages"]["again"]["state"] == "same node as twice"
     np.testing.assert_array_equal(run["again"]["values"], run["twice"]["values"])
+
+
+def test_unsealed_template_with_another_layout_is_rebuilt(workdir, write_workflow):
+    from .toystages import ramp
+
+    wf = write_workflow({"r": {"uses": toy("ramp"), "params": {"shape": [16, 16], "tile": [8, 8]}}})
+    first = pipeline.run(wf)
+    (first["r"].path / "_SEALED").unlink()
+    original = ramp.plan
+
+    def coarser(inputs, p):  # the stage "changed its tiling without a version bump"
+        plan = original(inputs, p)
+        spec = plan.arrays["values"]
+        import dataclasses
+        return dataclasses.replace(plan, tiles=(1, 1), arrays={"values": dataclasses.replace(spec, chunks=(16, 16))})
+
+    object.__setattr__(ramp.STAGE, "plan", coarser)
+    try:
+        again = pipeline.run(wf)
+    finally:
+        object.__setattr__(ramp.STAGE, "plan", original)
+    assert again.computed_tiles == {"r": 1} and again["r"].arrays["values"].chunks == (16, 16)
+    np.testing.assert_array_equal(again["r"]["values"], first["r"]["values"])
