@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from stages.contract import ArraySpec, Input, Plan, Stage
+from stages.optics import sampling
+from stages.optics._validate import pitch_pair
 from stages.optics.propagate import METHODS, propagate, propagate_tilted
 
 
@@ -62,6 +64,20 @@ def _wavelengths(attrs, shape):
     return wl
 
 
+def _check_sampling(attrs, shape, params):
+    """Refuse, before any tile runs, a grid that cannot carry the propagation."""
+    pitch = pitch_pair(attrs["pitch"]) if "pitch" in attrs else None
+    for wavelength in _wavelengths(attrs, shape):
+        padded = sampling.padded_shape(shape[-2:], params.padding, method=params.method)
+        if not params.distance and not any(params.offset):
+            continue
+        if params.method == "rs":
+            sampling.check_rs(shape[-2:], pitch, wavelength, params.distance, params.offset)
+        elif params.method == "fourier_shift":
+            sampling.check_fourier_shift(shape[-2:], padded, pitch, wavelength, params.distance,
+                                         params.offset, params.padding)
+
+
 def plan(inputs, params: Params) -> Plan:
     """One tile per [y, x] plane; output attrs are the input's with the new plane's z/centre."""
     node = inputs["field"]
@@ -71,7 +87,7 @@ def plan(inputs, params: Params) -> Plan:
     shape = tuple(arr.shape)
     if len(shape) < 2:
         raise ValueError(f"propagate: field must be [..., y, x]; got shape {shape}")
-    _wavelengths(node.attrs, shape)
+    _check_sampling(node.attrs, shape, params)
     lead = shape[:-2]
     attrs = dict(node.attrs)
     attrs["z"] = float(attrs.get("z", 0.0)) + params.distance

@@ -55,3 +55,11 @@ def test_stage_rejects_mismatched_wavelengths():
         run_plan(STAGE, {"field": node}, Params(distance=0.01))
     with pytest.raises(ValueError, match="method"):
         Params(method="nope")
+
+
+def test_stage_refuses_undersampled_grid_at_plan_time():
+    node, _ = hologram_node()
+    with pytest.raises(ValueError, match=r"distance=0.001 m is too short for method 'rs'"):
+        STAGE.plan({"field": node}, Params(distance=1e-3, method="rs"))
+    with pytest.raises(ValueError, match=r"use padding >= "):
+        STAGE.plan({"field": node}, Params(distance=0.5, method="fourier_shift"))
