@@ -224,3 +224,25 @@ def test_fourier_shift_needs_padding_with_distance():
     s = lam / (2 * p)
     assert need == pytest.approx(1 + z * s / np.sqrt(1 - s * s) / (n * p), abs=0.011)
     propagate(u, pitch=p, wavelength=lam, distance=z, method="fourier_shift", padding=need)
+
+
+def test_rs_rectangular_grid_and_pitch_equals_direct_sum():
+    """Non-square shape (odd rows) and pitch (py != px), with an offset: the axes stay apart."""
+    rng = np.random.default_rng(5)
+    ny, nx, py, px, lam, z, (x0, y0) = 15, 22, 3e-6, 2e-6, 0.5e-6, 2e-3, (7e-6, -4e-6)
+    u = rng.standard_normal((ny, nx)) + 1j * rng.standard_normal((ny, nx))
+    k = 2 * np.pi / lam
+    yi, xi = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
+    truth = np.zeros_like(u)
+    for a in range(ny):
+        for b in range(nx):
+            r = np.sqrt(((b - xi) * px + x0) ** 2 + ((a - yi) * py + y0) ** 2 + z * z)
+            truth[a, b] = np.sum(u * z / (1j * lam) * py * px * np.exp(1j * k * r) / r**2
+                                 * (1 + 1j / (k * r)))
+    got = propagate(u, pitch=(py, px), wavelength=lam, distance=z, method="rs", offset=(x0, y0))
+    assert np.linalg.norm(got - truth) / np.linalg.norm(truth) < 1e-10
+    fs = propagate(u, pitch=(py, px), wavelength=lam, distance=z, method="fourier_shift",
+                   offset=(x0, y0), padding=8)
+    flipped = propagate(u.T, pitch=(px, py), wavelength=lam, distance=z, method="fourier_shift",
+                        offset=(y0, x0), padding=8)
+    np.testing.assert_allclose(flipped.T, fs, atol=1e-12 * np.abs(fs).max())
