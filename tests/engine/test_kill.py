@@ -12,8 +12,6 @@ import signal
 import subprocess
 import time
 
-import numpy as np
-import pytest
 
 import pipeline
 from pipeline.events import read_events
