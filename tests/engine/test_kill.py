@@ -12,7 +12,6 @@ import signal
 import subprocess
 import time
 
-
 import pipeline
 from pipeline.events import read_events
 
