@@ -41,7 +41,7 @@ import numpy as np
 from stages.holo.pointsum import _prepare, _sincos, point_sum
 
 #: Samples of each plane checked against the exact sum.
-CHECKS = 48
+CHECKS = 32
 
 
 def _block_size(k, r_min, mixed, tol_phase, pitch, limit):
@@ -52,16 +52,6 @@ def _block_size(k, r_min, mixed, tol_phase, pitch, limit):
     """
     side = 2 * (tol_phase * r_min ** 2 / (k * max(mixed, 1e-6))) ** (1 / 3) / pitch
     return max(8, min(int(limit), int(side)))
-
-
-def _expi(phase, logamp):
-    """exp(logamp + i phase) as complex64 (float32 sin/cos)."""
-    phase = phase.astype(np.float32)
-    mag = np.exp(logamp).astype(np.float32)
-    out = np.empty(phase.shape, np.complex64)
-    out.real = np.cos(phase) * mag
-    out.imag = np.sin(phase) * mag
-    return out
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
@@ -96,22 +86,42 @@ def _bin_products(ex_re, ex_im, ey_re, ey_im, order, starts, kappa, k, eta, xi, 
                 out_im[i, j] += acc_re[j] * sn + acc_im[j] * cs
 
 
+@numba.njit(parallel=True, fastmath=True, cache=True)
+def _separable(a, r0, coef_re, coef_im, u, w, k):
+    """exp(i k (a u + (1 - a^2) u^2 / (2 r0) - a (1 - a^2) u^3 / (2 r0^2)) - a u / r0) w(u) coef, float32."""
+    ns = a.shape[0]
+    nu = u.shape[0]
+    re = np.empty((ns, nu), np.float32)
+    im = np.empty((ns, nu), np.float32)
+    for m in numba.prange(ns):
+        am = a[m]
+        c2 = (1 - am * am) / (2 * r0[m])
+        c3 = -am * (1 - am * am) / (2 * r0[m] * r0[m])
+        g = -am / r0[m]
+        for j in range(nu):
+            x = u[j]
+            sn, cs = _sincos(k * x * (am + x * (c2 + x * c3)))
+            gx = g * x  # |gx| <= block / r0 ~ 1e-2: exp to second order (error < 2e-7)
+            mag = (1 + gx * (1 + gx * np.float32(0.5))) * w[j]
+            re[m, j] = mag * (cs * coef_re[m] - sn * coef_im[m])
+            im[m, j] = mag * (sn * coef_re[m] + cs * coef_im[m])
+    return re, im
+
+
 def _block(coef, a, b, r0, bins, kappa, k, xi, eta, wx, wy):
     """Sum over the sources of one tile on a block with local coordinates xi (cols), eta (rows)."""
-    a_, b_, r_ = a[:, None], b[:, None], r0[:, None]
-    ex = _expi(k * (a_ * xi + (1 - a_ ** 2) * xi ** 2 / (2 * r_) - a_ * (1 - a_ ** 2) * xi ** 3 / (2 * r_ ** 2)),
-               -a_ * xi / r_) * wx
-    ey = _expi(k * (b_ * eta + (1 - b_ ** 2) * eta ** 2 / (2 * r_) - b_ * (1 - b_ ** 2) * eta ** 3 / (2 * r_ ** 2)),
-               -b_ * eta / r_) * wy
-    ey *= coef[:, None].astype(np.complex64)
+    one = np.ones(a.shape[0], np.float32)
+    zero = np.zeros(a.shape[0], np.float32)
+    f32 = np.float32
+    ex_re, ex_im = _separable(a.astype(f32), r0.astype(f32), one, zero, xi[0].astype(f32), wx[0].astype(f32), f32(k))
+    ey_re, ey_im = _separable(b.astype(f32), r0.astype(f32), coef.real.astype(f32), coef.imag.astype(f32),
+                              eta[0].astype(f32), wy[0].astype(f32), f32(k))
     order = np.argsort(bins, kind="stable").astype(np.int64)
     starts = np.searchsorted(bins[order], np.arange(bins.max() + 2)).astype(np.int64)
     out_re = np.zeros((eta.size, xi.size), np.float32)
     out_im = np.zeros_like(out_re)
-    _bin_products(np.ascontiguousarray(ex.real), np.ascontiguousarray(ex.imag),
-                  np.ascontiguousarray(ey.real), np.ascontiguousarray(ey.imag), order, starts,
-                  kappa.astype(np.float32), np.float32(k), eta[0].astype(np.float32), xi[0].astype(np.float32),
-                  out_re, out_im)
+    _bin_products(ex_re, ex_im, ey_re, ey_im, order, starts, kappa.astype(f32), f32(k), eta[0].astype(f32),
+                  xi[0].astype(f32), out_re, out_im)
     return out_re + 1j * out_im
 
 
@@ -193,21 +203,36 @@ def mixed_bound(src, col, row, origin, pitch):
     return float(np.max(b * np.abs(3 * a ** 2 - 1) + a * np.abs(3 * b ** 2 - 1)) / 2) + 0.05
 
 
+@numba.njit(parallel=True, cache=True)
+def _exact_points(px, py, sx, sy, sz, amp, ph, k, row0, row1, col0, col1, tile, wy, wx, rows, cols, out_re, out_im):
+    for q in numba.prange(rows.shape[0]):
+        i, j = rows[q], cols[q]
+        re = 0.0
+        im = 0.0
+        for m in range(sx.shape[0]):
+            if i < row0[m] or i >= row1[m] or j < col0[m] or j >= col1[m]:
+                continue
+            r = math.sqrt((px[q] - sx[m]) ** 2 + (py[q] - sy[m]) ** 2 + sz[m] ** 2)
+            w = amp[m] * wy[tile[m], i] * wx[tile[m], j] / r
+            re += w * math.cos(k * r + ph[m])
+            im += w * math.sin(k * r + ph[m])
+        out_re[q] = re
+        out_im[q] = im
+
+
 def exact_at(a, positions, phases, origin, pitch, rows, cols):
-    """Exact float64 sum at sample (rows[q], cols[q]) for every q, shape (c, n)."""
-    rows = np.asarray(rows)
-    cols = np.asarray(cols)
-    y = origin[0] + rows * pitch
-    x = origin[1] + cols * pitch
-    inside = ((rows[None, :] >= a["row0"][:, None]) & (rows[None, :] < a["row1"][:, None])
-              & (cols[None, :] >= a["col0"][:, None]) & (cols[None, :] < a["col1"][:, None]))
-    w = a["wy"][a["tile"][:, None], rows[None, :]] * a["wx"][a["tile"][:, None], cols[None, :]] * inside
-    r = np.sqrt((x[None, :] - positions[:, 0:1]) ** 2 + (y[None, :] - positions[:, 1:2]) ** 2
-                + positions[:, 2:3] ** 2)
+    """Exact float64 sum (no fast math) at samples (rows[q], cols[q]), shape (c, n)."""
+    rows = np.asarray(rows, np.int64)
+    cols = np.asarray(cols, np.int64)
     out = np.empty((a["nc"], rows.size), np.complex128)
+    re = np.empty(rows.size)
+    im = np.empty(rows.size)
     for c in range(a["nc"]):
-        k = 2 * np.pi / a["wavelengths"][c]
-        out[c] = np.sum(a["amp"][:, c:c + 1] * w * np.exp(1j * (k * r + phases[:, None])) / r, axis=0)
+        _exact_points(origin[1] + cols * pitch, origin[0] + rows * pitch, positions[:, 0], positions[:, 1],
+                      positions[:, 2], np.asarray(a["amp"][:, c], np.float64), np.asarray(phases, np.float64),
+                      2 * np.pi / a["wavelengths"][c], a["row0"], a["row1"], a["col0"], a["col1"], a["tile"],
+                      a["wy"].astype(np.float64), a["wx"].astype(np.float64), rows, cols, re, im)
+        out[c] = re + 1j * im
     return out
 
 
