@@ -110,9 +110,10 @@ def gc(*, store=None, dry_run=False) -> list[dict]:
             shutil.rmtree(path)
     if st.nodes.is_dir():
         for path in st.nodes.glob(f"*/*/*{PARTIAL}"):
-            removed.append({"node": str(path), "bytes": _size(path), "sealed": False})
+            removed.append({"node": str(path), "bytes": _size(path) if path.is_dir() else path.stat().st_size,
+                            "sealed": False})
             if not dry_run:
-                shutil.rmtree(path, ignore_errors=True)
+                shutil.rmtree(path, ignore_errors=True) if path.is_dir() else path.unlink(missing_ok=True)
     return removed
 
 

@@ -1,7 +1,7 @@
 """Per-node write locks: ``<key>.zarr.lock`` holding host, pid and start time.
 
-A lock is taken with ``O_CREAT | O_EXCL`` before a run writes a node and
-removed when the run ends. A lock left by a killed run on this host (its pid
+A lock is written aside and hard-linked into place (so it appears whole, and
+only if absent) before a run writes a node, and removed when the run ends. A lock left by a killed run on this host (its pid
 no longer running, or running but started after the lock was taken, i.e. a
 reused pid) is stale: it is cleared with a warning naming the command that
 does the same by hand, so re-running after a crash just works. A lock held by
@@ -16,9 +16,11 @@ import json
 import os
 import socket
 import time
+import uuid
 from pathlib import Path
 
 from .errors import LockError
+from .fsutil import PARTIAL
 
 
 def lock_path(node_path) -> Path:
@@ -55,18 +57,22 @@ class NodeLock:
         self.held = False
 
     def acquire(self) -> None:
+        """Take the lock (the file appears whole: written aside, then hard-linked into place)."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         record = {"host": socket.gethostname(), "pid": os.getpid(), "start": time.time()}
-        for _ in range(3):
-            try:
-                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-            except FileExistsError:
-                self._handle_existing()
-                continue
-            with os.fdopen(fd, "w") as f:
-                json.dump(record, f)
-            self.held = True
-            return
+        tmp = self.path.with_name(f"{self.path.name}.{uuid.uuid4().hex[:12]}{PARTIAL}")
+        tmp.write_text(json.dumps(record))
+        try:
+            for _ in range(3):
+                try:
+                    os.link(tmp, self.path)
+                except FileExistsError:
+                    self._handle_existing()
+                    continue
+                self.held = True
+                return
+        finally:
+            tmp.unlink(missing_ok=True)
         raise LockError(f"node {self.label}: could not take its lock {self.path}")
 
     def _handle_existing(self) -> None:
