@@ -216,13 +216,18 @@ def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_
                     py_list[n], px_list[n] = py, px
                     n += 1
                 s += 0.5
-    r = max_shift
+    _eq_7_8(orig, src, out, py_list[:n], px_list[:n], max_shift, sigma_s, sigma_h)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _eq_7_8(orig, src, out, py_list, px_list, r, sigma_s, sigma_h):
+    H, W = src.shape
     ws = np.empty((2 * r + 1, 2 * r + 1), np.float32)
     for a in range(-r, r + 1):
         for b in range(-r, r + 1):
             ws[a + r, b + r] = np.exp(-(a * a + b * b) / (2.0 * sigma_s * sigma_s))
     ih = -0.5 / (sigma_h * sigma_h)
-    for k in range(n):  # Eq. 7.8 on P
+    for k in numba.prange(len(py_list)):  # Eq. 7.8 on P; every k writes its own pixel
         y, x = py_list[k], px_list[k]
         y0, y1, x0, x1 = max(y - r, 0), min(y + r, H - 1), max(x - r, 0), min(x + r, W - 1)
         dmin = np.inf
