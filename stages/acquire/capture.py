@@ -55,6 +55,7 @@ class Params:
     tof_exposure: float = 0.005
     modulation_frequency: float = 20e6
     median_threshold: float = 40.0
+    exposure_series: tuple = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0)
     depth_range: tuple = (1.0, 7.0)
     timeout: float = 1.0
     retries: int = 3
@@ -62,7 +63,7 @@ class Params:
     capture_timeout: float = 120.0
 
     def __post_init__(self):
-        for name in ("grid", "resolution", "depth_range"):
+        for name in ("grid", "resolution", "depth_range", "exposure_series"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         _choice("device", self.device, DEVICES)
         _choice("mode", self.mode, MODES)
@@ -70,6 +71,9 @@ class Params:
         _choice("format", self.format, ("png16", "dng"))
         if len(self.grid) != 2 or min(self.grid) < 1 or any(int(n) != n for n in self.grid):
             raise ValueError(f"acquire.grid = {list(self.grid)} must be [nv, nu], two integers >= 1")
+        if self.mode == "multi-shot" and len(self.exposure_series) < 2:
+            raise ValueError(f"acquire.exposure_series = {list(self.exposure_series)} needs at least two "
+                             "exposure factors to recover the camera response (multi-shot)")
         if len(self.depth_range) != 2 or not 0 < self.depth_range[0] < self.depth_range[1]:
             raise ValueError(f"acquire.depth_range = {list(self.depth_range)} must be [near, far] metres, "
                              "0 < near < far")
@@ -104,6 +108,10 @@ class Params:
                 ("camera", "SENSOR_SHIFT_X", self.focal_length_px * half / self.focus_distance,
                  "grid, baseline and focus_distance (lens shift of the outermost view)"),
                 ("flash", "MAX_POWER", self.max_power, "max_power"),
+                ("camera", "EXPOSURE", self.exposure * max(self.exposure_series, default=1.0),
+                 "exposure_series (longest exposure)"),
+                ("camera", "EXPOSURE", self.exposure * min(self.exposure_series, default=1.0),
+                 "exposure_series (shortest exposure)"),
                 ("tof", "EXPOSURE", self.tof_exposure, "tof_exposure"),
                 ("tof", "MODULATION_FREQUENCY", self.modulation_frequency, "modulation_frequency")):
             try:
@@ -182,7 +190,9 @@ def _plan(inputs, params: Params) -> Plan:
     if params.mode == "multi-shot":
         for name in ("pilot_noflash", "pilot_flash"):
             arrays[name] = ArraySpec((h, w, 3), "float32", (h, w, 3), kind="image",
-                                     attrs={"description": "pilot image of the centre view (Sect. 7.5)"})
+                                     attrs={"description": "linear pilot image of the centre view (Sect. 7.5)"})
+        arrays["color_depth"] = ArraySpec((h, w), "float32", (h, w), kind="depth", attrs={
+            "unit": "m", "description": "depth in the centre view after joint bilateral upsampling (Eq. 7.12)"})
     return Plan(arrays, tiles=(), attrs=attrs)
 
 

@@ -163,3 +163,23 @@ def test_engine_stores_no_partial_capture_and_the_next_run_captures_afresh(tmp_p
     assert len(list(store.glob("nodes/acquire/*/*.zarr/_SEALED"))) == 1
     lf = np.asarray(second.nodes["cap"].arrays["lightfield"][...])
     assert lf.shape == (1, 1, 16, 16, 3) and np.isfinite(lf).all() and lf.max() > 0
+
+
+def test_multi_shot_tone_mapping_keeps_the_near_patch_out_of_saturation():
+    """d_off = 0, I_sub = 255: single-shot is a full-power uniform flash that saturates the 1 m patch;
+    multi-shot's flash tone mapping (Eq. 7.14-7.19, response from the exposure series) dims it."""
+    kw = dict(SMALL, d_off=0.0, I_sub=255.0)
+    single = _capture(**kw).arrays["lightfield"][0, 0]
+    node = _capture(**kw, mode="multi-shot")
+    multi = node.arrays["lightfield"][0, 0]
+    geo = render(scenes.get("patches"), Rig().camera("camera", focal_length_px=56.0, resolution=(48, 64)))
+    near = ndimage.binary_erosion(geo.primitive == 1, iterations=1)
+    assert (single[near] >= 0.999).mean() > 0.9
+    assert (node.arrays["pilot_flash"][...][near] >= 0.999).mean() > 0.9      # the pilot saturates too
+    assert (multi[near] >= 0.999).mean() == 0.0
+    assert np.all(node.arrays["pilot_flash"][...] >= node.arrays["pilot_noflash"][...] - 1e-4)
+    # the colour-view depth after joint bilateral upsampling: within 5 % on every patch interior
+    depth = node.arrays["color_depth"][...]
+    for k, z in enumerate((1, 2, 3, 4, 5, 6), start=1):
+        inner = ndimage.binary_erosion(geo.primitive == k, iterations=1)
+        assert np.median(depth[inner]) == pytest.approx(z, rel=0.05), z

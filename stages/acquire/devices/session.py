@@ -87,10 +87,9 @@ def capture(params, *, calibration=None, rig: Rig = Rig()) -> dict:
         frame = tof.capture()
         out = {"tof_depth": frame.depth, "tof_amplitude": frame.amplitude}
         if params.mode == "multi-shot":
-            from .multishot_session import multi_shot_mask
-
-            result, pilots = multi_shot_mask(params, frame, calib, flash=flash, camera=camera)
+            result, pilots = _multi_shot(params, frame, calib, flash, camera)
             out.update(pilots)
+            out["color_depth"] = result.color_depth
         else:
             result = _single_shot(params, frame, calib)
         out["filtered_depth"] = result.filtered_depth
@@ -107,6 +106,40 @@ def _single_shot(params, frame, calib):
     return single_shot_mask(frame.depth, frame.amplitude, calib, d_off=params.d_off, i_sub=params.I_sub,
                             d_sub=params.d_sub, i_max=I_MAX,
                             filter_params={"median_threshold": params.median_threshold})
+
+
+def _multi_shot(params, frame, calib, flash: FlashUnit, camera: ColourCamera):
+    """Sect. 7.5 on the devices: exposure series, flash/no-flash pilots, then the refined mask.
+
+    At the centre view: no-flash frames at ``exposure * f`` for every factor f of
+    ``params.exposure_series`` give the camera response (Debevec–Malik, Eq. 7.14);
+    the pilots are a no-flash and a full-power uniform-flash frame at ``exposure``.
+    Pilots and series are the stored pixel values z (not linearised): the
+    tone mapping works on the recovered response, not on the published one.
+    """
+    from stages.acquire.multishot import camera_response, multi_shot_mask
+
+    camera.move_to(0.0, 0.0)
+    flash.disarm()
+    series = []
+    for factor in params.exposure_series:
+        camera.configure(exposure=params.exposure * factor)
+        series.append(camera.capture(linear=False))
+    camera.configure(exposure=params.exposure)
+    no_flash = camera.capture(linear=False)
+    flash.load_mask(np.ones(flash.resolution, np.float32))
+    flash.arm()
+    try:
+        with_flash = camera.capture(linear=False)
+    finally:
+        flash.disarm()
+    g = camera_response(series, [params.exposure * f for f in params.exposure_series])
+    result = multi_shot_mask(frame.depth, frame.amplitude, no_flash, with_flash, calib, d_off=params.d_off,
+                             i_sub=params.I_sub, d_sub=params.d_sub, i_max=I_MAX, response=g,
+                             filter_params={"median_threshold": params.median_threshold})
+    gamma = float(camera.read("RESPONSE_GAMMA"))
+    pilots = {"pilot_noflash": no_flash ** gamma, "pilot_flash": with_flash ** gamma}
+    return result, pilots
 
 
 def _flash_mask(params, adaptive):

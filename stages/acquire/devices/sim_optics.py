@@ -52,7 +52,7 @@ class SimulatedOptics:
         PNG response curve ``z = min(1, E) ** (1 / response_gamma)``.
     """
 
-    def __init__(self, scene, *, rig: Rig = Rig(), ambient: float = 0.02, flash_intensity: float = 2.0,
+    def __init__(self, scene, *, rig: Rig = Rig(), ambient: float = 0.02, flash_intensity: float = 4.0,
                  tof_amplitude_at_1m: float = 2000.0, response_gamma: float = 2.2):
         for name, v in (("ambient", ambient), ("flash_intensity", flash_intensity),
                         ("tof_amplitude_at_1m", tof_amplitude_at_1m), ("response_gamma", response_gamma)):
