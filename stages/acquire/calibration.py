@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from stages.acquire.reproject import project
 from stages.contract import ArraySpec, Plan, Stage
 
 #: Device order of the stored arrays.
@@ -236,18 +237,12 @@ def render_split_checkerboard(K, R, t, resolution, projector: DeviceCalibration,
     def tex(xy, X):
         rho = paper + (ink - paper) * checker(xy[:, 0], xy[:, 1], pattern_size, square_size)[:, None]
         Xp = X @ projector.R.T + projector.t
-        u, v, z = _project_points(Xp, projector.K, projector.dist)
+        u, v, z = project(Xp, projector.K, projector.dist)
         lit = (z > 0) & (u >= -0.5) & (u < pw - 0.5) & (v >= -0.5) & (v < ph - 0.5)
         white = 1.0 - checker(u, v, projector_pattern_size, projector_square_px, tuple(corners[0]))
         light = flash * np.stack([lit, np.zeros_like(white), lit * white], -1)
         return rho * (ambient + light)
     return render_plane(K, dist, R, t, resolution, tex, supersample=supersample)
-
-
-def _project_points(X, K, dist):
-    from stages.acquire.reproject import project  # noqa: PLC0415 (reproject imports nothing from here)
-
-    return project(X, K, dist)
 
 
 def find_corners(image, pattern_size) -> np.ndarray:
