@@ -43,7 +43,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--set", dest="overrides", action="append", default=[], metavar="STAGE.PARAM=VALUE",
                    help="override a parameter (repeatable); VALUE is YAML, e.g. --set scene.grid=[5,5]")
     r.add_argument("--executor", "--scheduler", dest="executor",
-                   help="threads (default), sync, or a dask.distributed address tcp://host:port")
+                   help="threads (default, one per core), threads:N, sync, or a dask.distributed "
+                        "address tcp://host:port")
     r.add_argument("--store", help=store_help)
     r.add_argument("--no-progress", action="store_true", help="no progress bars")
 

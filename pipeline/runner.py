@@ -12,6 +12,7 @@ what happened; every step is logged in the run's events file.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import sys
 import time
@@ -29,9 +30,6 @@ from .resolve import previous_capture_ids, resolve_keys
 from .scheduler import NodeJob, build_graph, execute, tile_names
 from .store import Node, Store
 from .views import StoredNode
-
-EXECUTORS = ("threads", "sync")
-
 
 class NodeHandle:
     """A node of a run: ``key``, ``path``, ``attrs``; ``node[name]`` reads a whole array as numpy."""
@@ -102,7 +100,8 @@ def run(workflow_or_path, store=None, overrides=None, executor=None, *, progress
     overrides : list of "stage.param=value" or dict, optional
         Parameter overrides (as ``--set``).
     executor : str, optional
-        ``"threads"`` (default), ``"sync"`` or a dask.distributed address.
+        ``"threads"`` (default, one per core), ``"threads:N"``, ``"sync"`` or a
+        dask.distributed address such as ``"tcp://127.0.0.1:8786"``.
     progress : bool, optional
         Show a bar per stage; default when stderr is a terminal.
     log : callable, optional
@@ -120,8 +119,8 @@ def run(workflow_or_path, store=None, overrides=None, executor=None, *, progress
     """
     wf = wfmod.load(workflow_or_path, overrides=overrides)
     executor = executor or wf.executor or "threads"
-    if executor not in EXECUTORS and "://" not in executor:
-        raise UserError(f"executor {executor!r}: use threads, sync or a dask.distributed address "
+    if not re.fullmatch(r"threads(:[1-9][0-9]*)?|sync|[a-z][a-z0-9+.-]*://.+", executor):
+        raise UserError(f"executor {executor!r}: use threads, threads:N, sync or a dask.distributed address "
                         f"such as tcp://127.0.0.1:8786")
     st = Store(store or wf.store)
     st.ensure_writable()

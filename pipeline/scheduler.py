@@ -6,7 +6,8 @@ them); ``seal-<key>`` verifies and writes ``_SEALED``; a node's tiles depend
 on the seal tasks of its unsealed inputs. Durability lives in the store:
 killing the scheduler at any point loses at most the tiles in flight.
 
-Executors: ``"threads"`` (dask's local threaded scheduler, the default),
+Executors: ``"threads"`` (dask's local threaded scheduler with one thread per
+core, the default; ``"threads:N"`` for N threads),
 ``"sync"`` (one task at a time in this thread, for debugging) or a
 dask.distributed address (``tcp://host:8786``; the store must be a path every
 worker sees).
@@ -140,7 +141,7 @@ def execute(dsk: dict, outputs: list, *, executor: str, on_tile=None) -> None:
     """Run the graph on ``executor``; ``on_tile(label)`` is called as each tile finishes."""
     if not dsk:
         return
-    if executor in ("threads", "sync"):
+    if executor == "sync" or executor.split(":")[0] == "threads":
         import dask.local
         import dask.threaded
         from dask.callbacks import Callback
@@ -151,7 +152,8 @@ def execute(dsk: dict, outputs: list, *, executor: str, on_tile=None) -> None:
                     on_tile(result)
 
         get = dask.local.get_sync if executor == "sync" else dask.threaded.get
-        kwargs = {} if executor == "sync" else {"num_workers": os.cpu_count() or 2}
+        n = executor.partition(":")[2]
+        kwargs = {} if executor == "sync" else {"num_workers": int(n) if n else (os.cpu_count() or 2)}
         with _Progress():
             get(dsk, outputs, **kwargs)
         return

@@ -22,6 +22,7 @@ STAGES = {
     "out": {"uses": toy("scale"), "inputs": {"src": "src"}, "params": {"factor": 0.5, "sleep": 0.02}},
 }
 N = 64
+FLAGS = ("--no-progress", "--executor", "threads:2")  # the same pace on any number of cores
 
 
 def markers(store):
@@ -46,7 +47,7 @@ def test_sigkill_resume_is_bit_identical(workdir, write_workflow):
     seen, kills, stale_notices = set(), 0, 0
     for threshold in (6, 44, N + 24):
         before = markers(store)
-        proc = subprocess.Popen(holoflow_cmd("run", wf, "--no-progress"), cwd=workdir, env=env(),
+        proc = subprocess.Popen(holoflow_cmd("run", wf, *FLAGS), cwd=workdir, env=env(),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 60
         while proc.poll() is None and len(markers(store)) < threshold and time.monotonic() < deadline:
@@ -67,7 +68,7 @@ def test_sigkill_resume_is_bit_identical(workdir, write_workflow):
     assert kills >= 2, "the run finished before it could be killed twice; make the tiles slower"
     assert stale_notices >= 1
     before = markers(store)
-    final = subprocess.run(holoflow_cmd("run", wf, "--no-progress"), cwd=workdir, env=env(),
+    final = subprocess.run(holoflow_cmd("run", wf, *FLAGS), cwd=workdir, env=env(),
                            capture_output=True, text=True, timeout=120)
     assert final.returncode == 0, final.stderr
     computed = events_of_new_run(store, seen)
@@ -85,7 +86,7 @@ def test_sigkill_resume_is_bit_identical(workdir, write_workflow):
 def test_ctrl_c_stops_cleanly_and_resumes(workdir, write_workflow):
     wf = write_workflow({"src": STAGES["src"]})
     store = workdir / "store"
-    proc = subprocess.Popen(holoflow_cmd("run", wf, "--no-progress"), cwd=workdir, env=env(),
+    proc = subprocess.Popen(holoflow_cmd("run", wf, *FLAGS), cwd=workdir, env=env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while len(markers(store)) < 10 and time.monotonic() < deadline:

@@ -93,3 +93,12 @@ def test_workflow_id_follows_the_file(tmp_path):
     for p in (a, b):
         p.write_text(yaml.safe_dump(doc(two_stage())))
     assert load(a).workflow_id == load(a, overrides=["twice.factor=9"]).workflow_id != load(b).workflow_id
+
+
+def test_threads_n_executor(workdir, write_workflow):
+    import pipeline
+
+    run = pipeline.run(write_workflow(two_stage()), executor="threads:1")
+    assert run.record["executor"] == "threads:1" and run.computed_tiles == {"ramp": 4, "twice": 4}
+    with pytest.raises(pipeline.UserError, match="threads:N"):
+        pipeline.run(workdir / "wf.yaml", executor="threads:0")
