@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -101,32 +102,47 @@ def lattice(seed: int, octave: int, channels: int) -> np.ndarray:
     return np.stack([_hash01(ix, iy, (seed * 7 + c) * 131 + octave) for c in range(channels)])
 
 
-def value_noise(uv: np.ndarray, tables) -> np.ndarray:
+@numba.jit(nopython=True, nogil=True, cache=True)
+def _value_noise(uv, tables, out):
+    n_oct, n_ch, period = tables.shape[0], tables.shape[1], tables.shape[2]
+    mask = period - 1
+    for i in range(uv.shape[0]):
+        for c in range(n_ch):
+            out[i, c] = 0.0
+        scale, weight, norm = 1.0, 1.0, 0.0
+        for k in range(n_oct):
+            px, py = uv[i, 0] * scale, uv[i, 1] * scale
+            fx0, fy0 = np.floor(px), np.floor(py)
+            fx, fy = px - fx0, py - fy0
+            fx, fy = fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy)
+            x0, y0 = np.int64(fx0) & mask, np.int64(fy0) & mask
+            x1, y1 = (x0 + 1) & mask, (y0 + 1) & mask
+            for c in range(n_ch):
+                t = tables[k, c]
+                top = t[y0, x0] + (t[y0, x1] - t[y0, x0]) * fx
+                bottom = t[y1, x0] + (t[y1, x1] - t[y1, x0]) * fx
+                out[i, c] += weight * (top + (bottom - top) * fy)
+            norm += weight
+            scale *= 2.0
+            weight *= 0.5
+        for c in range(n_ch):
+            out[i, c] /= norm
+
+
+def value_noise(uv: np.ndarray, tables: np.ndarray) -> np.ndarray:
     """Fractal value noise in [0, 1] at points ``uv`` (already divided by the coarsest spacing).
 
-    ``tables[k]`` (from :func:`lattice`) holds octave k's lattice values; octave k
-    has spacing ``2**-k`` and weight ``2**-k``. Values are interpolated with a
-    smoothstep between lattice points, so the noise is continuous; it repeats
-    every PERIOD cells of each octave (different periods per octave, so the sum
-    does not visibly repeat). Returns shape (N, channels).
+    ``tables[k]`` (from :func:`lattice`) holds octave k's lattice values, shape
+    (octaves, channels, PERIOD, PERIOD); octave k has spacing ``2**-k`` and
+    weight ``2**-k``. Values are interpolated with a smoothstep between lattice
+    points, so the noise is continuous; each octave repeats every PERIOD of its
+    cells (the periods differ, so the sum does not visibly repeat). Returns
+    shape (N, channels).
     """
-    total = 0.0
-    norm = 0.0
-    mask = PERIOD - 1
-    for k, table in enumerate(tables):
-        p = uv * 2.0**k
-        i0 = np.floor(p)
-        f = p - i0
-        f = f * f * (3.0 - 2.0 * f)
-        ix, iy = i0[:, 0].astype(np.int64), i0[:, 1].astype(np.int64)
-        x0, x1, y0, y1 = ix & mask, (ix + 1) & mask, iy & mask, (iy + 1) & mask
-        fx, fy = f[:, 0], f[:, 1]
-        top = table[:, y0, x0] * (1.0 - fx) + table[:, y0, x1] * fx
-        bottom = table[:, y1, x0] * (1.0 - fx) + table[:, y1, x1] * fx
-        weight = 0.5**k
-        total = total + weight * (top + (bottom - top) * fy)
-        norm += weight
-    return (total / norm).T
+    uv = np.ascontiguousarray(uv, dtype=np.float64)
+    out = np.empty((len(uv), tables.shape[1]))
+    _value_noise(uv, tables, out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -168,7 +184,8 @@ class Noise:
         object.__setattr__(self, "low", _rgb(self.low, "Noise.low"))
         object.__setattr__(self, "high", _rgb(self.high, "Noise.high"))
         channels = 3 if self.colored else 1
-        object.__setattr__(self, "_tables", [lattice(self.seed, k, channels) for k in range(int(self.octaves))])
+        object.__setattr__(self, "_tables", np.stack([lattice(self.seed, k, channels)
+                                                      for k in range(int(self.octaves))]))
 
     def __call__(self, uv: np.ndarray) -> np.ndarray:
         n = value_noise(uv / self.scale, self._tables)
