@@ -14,7 +14,7 @@ from .criteria import APODIZATIONS, CRITERIA, apodization_window, lowest_ring
 from .epi import margin, view_centre
 from .grey import principal_axis, to_grey
 from .occlusion import claim_rays, no_claims
-from .sweep import parabola_offset, readout, sweep
+from .sweep import needed_points, parabola_offset, readout, sweep, sweep_unmasked
 
 
 def disparities(disparity_range, steps) -> np.ndarray:
@@ -122,10 +122,14 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
     common = (grey, g_t0, g_s0, g[0], g[2])
     crit = (vc, uc, fv, fu, float(fmc_gain), inv_lam1, fmc)
     dummy = np.empty((1, 1, 1), np.float32)
+    everywhere = np.ones(shape[1:], bool)
 
-    def run(dlist, use_claims, base, out, vout):
+    def run(dlist, use_claims, base, out, vout, need=everywhere):
+        if not use_claims and base is None:
+            sweep_unmasked(*common, dlist, *crit, out, vout)
+            return
         sweep(*common, dlist, *crit, claims, g[0], g[2], h, w, half, use_claims, float(min_visible),
-              base if base is not None else dummy, base is not None, out, vout)
+              base if base is not None else dummy, base is not None, need, out, vout)
 
     if passes == 1:
         _one_pass(run, ds, cost, var, claims, g, grid, size, occlusion, confidence, window,
@@ -140,9 +144,16 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
             settled |= new
             if not occlusion:
                 break
+            # Only the planes that matter are re-evaluated with the claimed rays removed: those of
+            # unsettled points and those the read-out of unclaimed rays of the tile consults.
+            need = ~settled if passes == 2 else np.ones_like(settled)
+            for v in range(nv if passes == 2 else 0):
+                for u in range(nu):
+                    needed_points(need, g[0], g[2], ds, v - vc, u - uc, h, w, claims[v, u], g[0], g[2],
+                                  t0, s0, t1 - t0, s1 - s0)
             base = cost
             cost = np.empty_like(base)
-            run(ds, True, base, cost, var)
+            run(ds, True, base, cost, var, need)
             del base
     del grey, var
     out = np.empty((nv, nu, t1 - t0, s1 - s0), np.float32)

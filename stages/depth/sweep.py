@@ -22,7 +22,7 @@ from .occlusion import fill_holes
 @njit(parallel=True, cache=True)
 def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
           claims, c_t0, c_s0, h, w, half_step, use_claims, min_visible,
-          base, use_base, out, var_out):
+          base, use_base, need, out, var_out):
     """Criterion of every shear plane of region rows t0.., columns s0.., for each d in ``ds``.
 
     ``out`` and ``var_out`` (len(ds), nt, ns) receive the criterion and the
@@ -30,7 +30,7 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
     one of the up to 2×2 rays its interpolation centres on has a claim above
     d + half_step; a plane that loses nothing, or keeps fewer than
     ``min_visible`` of its rays, takes ``base`` (when ``use_base``) or its
-    unmasked criterion.
+    unmasked criterion. Points whose ``need`` is False take ``base`` at once.
     """
     nv, nu = grey.shape[0], grey.shape[1]
     n = nv * nu
@@ -45,6 +45,10 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
             t = t0 + a
             for b in range(ns):
                 s = s0 + b
+                if use_base and not need[a, b]:
+                    out[k, a, b] = base[k, a, b]
+                    var_out[k, a, b] = math.nan
+                    continue
                 removed = 0
                 if use_claims:
                     for v in range(nv):
@@ -161,3 +165,120 @@ def readout(cost, k_t0, k_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, out)
             if 0 < kb < steps - 1:
                 off = parabola_offset(vals[kb - 1], vals[kb], vals[kb + 1])
             out[a, b] = ds[kb] - off * step
+
+
+@njit(parallel=True, cache=True)
+def sweep_unmasked(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc, out, var_out):
+    """:func:`sweep` without claims, a whole row of shear planes at a time.
+
+    For one d the fractional shift of a view is the same at every pixel, so
+    each view's row is interpolated separably (4 taps down, 4 across) and the
+    criterion's sums are accumulated over the views: Σx, Σx², Σf·x, Σf²·x,
+    Σf²·x² and, over neighbouring views a, b, Σ(f_a x_a − f_b x_b)² and
+    Σ(f_a x_a − f_b x_b)(f_a − f_b), from which the mean-subtracted,
+    apodized energies of :func:`~stages.depth.criteria.plane_criterion` follow.
+    """
+    nv, nu = grey.shape[0], grey.shape[1]
+    n = nv * nu
+    nt, ns = out.shape[1], out.shape[2]
+    f1 = 0.0
+    f2 = 0.0
+    kk = 0.0
+    for v in range(nv):
+        for u in range(nu):
+            f = fv[v] * fu[u]
+            f1 += f
+            f2 += f * f
+            if u > 0:
+                kk += (f - fv[v] * fu[u - 1]) ** 2
+            if v > 0:
+                kk += (f - fv[v - 1] * fu[u]) ** 2
+    for k in range(ds.shape[0]):
+        d = ds[k]
+        for a in prange(nt):
+            acc = np.zeros((7, ns))
+            rows = np.empty((nu, ns))
+            prev = np.empty((nu, ns))
+            tmp = np.empty(ns + 3)
+            t = t0 + a
+            for v in range(nv):
+                pt = t + d * (vc - v) - g_t0
+                i0 = int(math.floor(pt))
+                f = pt - i0
+                w0 = ((-0.5 * f + 1.0) * f - 0.5) * f
+                w1 = (1.5 * f - 2.5) * f * f + 1.0
+                w2 = ((-1.5 * f + 2.0) * f + 0.5) * f
+                w3 = (0.5 * f - 0.5) * f * f
+                for u in range(nu):
+                    ps = s0 + d * (uc - u) - g_s0
+                    j0 = int(math.floor(ps))
+                    g = ps - j0
+                    b0 = ((-0.5 * g + 1.0) * g - 0.5) * g
+                    b1 = (1.5 * g - 2.5) * g * g + 1.0
+                    b2 = ((-1.5 * g + 2.0) * g + 0.5) * g
+                    b3 = (0.5 * g - 0.5) * g * g
+                    img = grey[v, u]
+                    for c in range(ns + 3):
+                        j = j0 - 1 + c
+                        tmp[c] = (w0 * img[i0 - 1, j] + w1 * img[i0, j] + w2 * img[i0 + 1, j]
+                                  + w3 * img[i0 + 2, j])
+                    fa = fv[v] * fu[u]
+                    fl = fv[v] * fu[u - 1] if u > 0 else 0.0
+                    fup = fv[v - 1] * fu[u] if v > 0 else 0.0
+                    for b in range(ns):
+                        x = b0 * tmp[b] + b1 * tmp[b + 1] + b2 * tmp[b + 2] + b3 * tmp[b + 3]
+                        rows[u, b] = x
+                        acc[0, b] += x
+                        acc[1, b] += x * x
+                        if fmc:
+                            fx = fa * x
+                            acc[2, b] += fx
+                            acc[3, b] += fa * fx
+                            acc[4, b] += fx * fx
+                            if u > 0:
+                                dd = fx - fl * rows[u - 1, b]
+                                acc[5, b] += dd * dd
+                                acc[6, b] += dd * (fa - fl)
+                            if v > 0:
+                                dd = fx - fup * prev[u, b]
+                                acc[5, b] += dd * dd
+                                acc[6, b] += dd * (fa - fup)
+                for u in range(nu):
+                    for b in range(ns):
+                        prev[u, b] = rows[u, b]
+            for b in range(ns):
+                m = acc[0, b] / n
+                var = max(acc[1, b] / n - m * m, 0.0)
+                var_out[k, a, b] = var
+                if not fmc:
+                    out[k, a, b] = var
+                    continue
+                sy = acc[2, b] - m * f1
+                e0 = acc[4, b] - 2.0 * m * acc[3, b] + m * m * f2 - sy * sy / n
+                e1 = acc[5, b] - 2.0 * m * acc[6, b] + m * m * kk
+                out[k, a, b] = ((1.0 - gain) * e0 + gain * inv_lam1 * e1) / n
+
+
+@njit(parallel=True, cache=True)
+def needed_points(need, g_t0, g_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, nt, ns):
+    """Mark (in ``need``, centre rows g_t0.., columns g_s0..) the planes :func:`readout` reads.
+
+    For every unclaimed ray of a view (offset dv, du from the grid centre) in
+    rows t0..t0+nt, columns s0..s0+ns, the centre points q = r + d·(dv, du)
+    and their bilinear neighbours, for every d.
+    """
+    hn, wn = need.shape
+    for a in prange(nt):
+        t = t0 + a
+        for b in range(ns):
+            s = s0 + b
+            if claims[t - c_t0, s - c_s0] > -np.inf:
+                continue
+            for k in range(ds.shape[0]):
+                qt = min(max(t + ds[k] * dv, 0.0), h - 1.0) - g_t0
+                qs = min(max(s + ds[k] * du, 0.0), w - 1.0) - g_s0
+                i0 = int(math.floor(qt))
+                j0 = int(math.floor(qs))
+                for i in range(max(i0, 0), min(i0 + 2, hn)):
+                    for j in range(max(j0, 0), min(j0 + 2, wn)):
+                        need[i, j] = True

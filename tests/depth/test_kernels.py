@@ -96,3 +96,22 @@ def test_disparity_depth_round_trip_with_focus_shift():
 def test_disparity_to_depth_bad_parameters(kw, name):
     with pytest.raises(ValueError, match=name):
         disparity_to_depth(np.zeros(2), **kw)
+
+
+@pytest.mark.parametrize("fmc,apod,gain", [(True, "none", 1.0), (True, "hann", 2.5), (False, "none", 0.0)])
+def test_row_sweep_equals_plane_sweep(fmc, apod, gain):
+    # The separable row kernel and the per-plane kernel evaluate the same criterion.
+    from stages.depth.criteria import apodization_window, lowest_ring
+    from stages.depth.sweep import sweep, sweep_unmasked
+    rng = np.random.default_rng(2)
+    grey = rng.random((3, 4, 30, 30)).astype(np.float32)
+    ds = np.array([1.3, 0.2, -0.7])
+    crit = (1.0, 1.5, apodization_window(3, apod), apodization_window(4, apod), gain, 1 / lowest_ring((3, 4)), fmc)
+    a, va = np.empty((3, 10, 12), np.float32), np.empty((3, 10, 12), np.float32)
+    b, vb = np.empty_like(a), np.empty_like(a)
+    sweep_unmasked(grey, 0, 0, 10, 9, ds, *crit, a, va)
+    claims = no_claims((3, 4, 30, 30))
+    sweep(grey, 0, 0, 10, 9, ds, *crit, claims, 0, 0, 30, 30, 0.1, False, 0.1,
+          np.empty((1, 1, 1), np.float32), False, np.ones((10, 12), bool), b, vb)
+    np.testing.assert_allclose(a, b, rtol=2e-4, atol=1e-9)
+    np.testing.assert_allclose(va, vb, rtol=2e-4, atol=1e-9)
