@@ -23,6 +23,8 @@ from stages.scene.materials import Material
 
 #: Hits closer than this ray parameter are ignored (self-intersection guard for shadow rays).
 T_MIN = 1e-7
+#: Barycentric tolerance of mesh hits, so rays through a shared edge hit one of its triangles.
+EDGE_EPS = 1e-12
 
 
 def _vec3(value, name) -> np.ndarray:
@@ -243,7 +245,9 @@ class Mesh:
                 q = np.cross(s, e1)
                 b2 = (d @ q if q.ndim == 1 else np.einsum("ij,ij->i", d, q)) * inv
                 t = (q @ e2) * inv
-            ok = (np.abs(det) > 1e-14) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1) & (t > T_MIN)
+            # A margin of EDGE_EPS in the barycentrics closes the cracks along shared edges.
+            ok = ((np.abs(det) > 1e-14) & (b1 >= -EDGE_EPS) & (b2 >= -EDGE_EPS) & (b1 + b2 <= 1 + EDGE_EPS)
+                  & (t > T_MIN))
             better = ok & (t < t_best[cand])
             if np.any(better):
                 idx = cand[better]

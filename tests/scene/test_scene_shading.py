@@ -122,3 +122,29 @@ def test_bad_material_and_light_values_are_refused():
         DirectionalLight((0, 0, 0))
     with pytest.raises(ValueError, match="Checker.size"):
         Checker(0.0)
+
+
+def test_mesh_occluder_casts_the_same_shadow_as_the_equal_plane():
+    from stages.scene import Mesh
+
+    floor = Plane.fronto(2.0, size=(5, 5), material=Material(0.8))
+    square = [(-0.1, -0.1, -1.0), (0.1, -0.1, -1.0), (0.1, 0.1, -1.0), (-0.1, 0.1, -1.0)]
+    mesh = Mesh(square, [(0, 1, 2), (0, 2, 3)], material=Material(0.0))
+    plane = Plane.fronto(1.0, size=(0.2, 0.2), material=Material(0.0))
+    light = [DirectionalLight((0.3, 0.0, -1.0), 1.0)]
+    with_mesh = render(Scene([mesh, floor], light, ambient=0.1, shadows=True), CAM)
+    with_plane = render(Scene([plane, floor], light, ambient=0.1, shadows=True), CAM)
+    np.testing.assert_allclose(with_mesh.rgb, with_plane.rgb, atol=1e-6)
+    assert np.isclose(with_mesh.rgb[..., 0], 0.08).sum() > 10  # the shadow is in view
+
+
+def test_mesh_uv_texture_coordinates_are_interpolated():
+    from stages.scene import Mesh
+
+    verts = [(-0.5, -0.5, -2.0), (0.5, -0.5, -2.0), (0.5, 0.5, -2.0), (-0.5, 0.5, -2.0)]
+    uv = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+    # Stripes along u with period 2 (in uv units): albedo = (1 + cos(pi·u))/2 → 1 at u = 0, 0 at u = 1.
+    mat = Material(Stripes(2.0, 0.0, ((0, 0, 0), (1, 1, 1))))
+    r = render(Scene([Mesh(verts, [(0, 1, 2), (0, 2, 3)], material=mat, uv=uv)], [], ambient=1.0), CAM)
+    x = r.position[r.hit][:, 0].astype(np.float64)
+    np.testing.assert_allclose(r.albedo[r.hit][:, 0], 0.5 * (1 + np.cos(np.pi * (x + 0.5))), atol=1e-5)
