@@ -138,8 +138,10 @@ def patches(*, depths=(1.0, 2.0, 3.0, 4.0, 5.0, 6.0), albedo=0.5, flash=1.0, see
     """Grey fronto-parallel patches at ``depths`` (m), each 0.22·Z wide (≈ 1/4 of the view), before a dark wall.
 
     Lit only by a point "flash" of intensity ``flash`` at the origin (no
-    ambient), so a patch of albedo a at depth Z facing the camera has radiance
-    a·flash/Z² at its centre. Albedo varies by ±2 % (a faint texture).
+    ambient), so a patch point of albedo a at distance r from the flash, seen
+    at angle θ off its normal, has radiance a·flash·cos θ / r² (for the patch
+    centre at direction (x/Z, y/Z) = (ax, ay): r = Z·√(1 + ax² + ay²),
+    cos θ = Z / r). Albedo varies by ±2 % (a faint texture).
     The patches sit in a 3 × 2 layout of directions (tan = −0.28, 0, 0.28 by
     +0.15, −0.15) so none hides another from cameras near the origin.
     """

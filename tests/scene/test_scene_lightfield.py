@@ -130,3 +130,20 @@ def test_named_scene_contents():
         scenes.get("nope")
     with pytest.raises(ValueError, match="bad options"):
         scenes.get("plane", colour="red")
+
+
+def test_patches_radiance_follows_the_flash_falloff():
+    from stages.scene import PinholeCamera, render
+
+    cam = PinholeCamera((0, 0, 0), (0, 0, -1), (0, 1, 0), 71.0, (64, 64))
+    r = render(scenes.get("patches", albedo=0.4, flash=2.0), cam)
+    slots = [(-0.28, 0.15), (0.0, 0.15), (0.28, 0.15), (-0.28, -0.15), (0.0, -0.15), (0.28, -0.15)]
+    for z, (ax, ay) in zip(range(1, 7), slots):
+        t, s, _ = cam.project(np.array([[ax * z, ay * z, -z]]))
+        pix = int(round(t[0])), int(round(s[0]))
+        assert r.depth[pix] == pytest.approx(z)
+        p = r.position[pix].astype(np.float64)
+        dist = np.linalg.norm(p)
+        expected = 0.4 * 2.0 * (z / dist) / dist**2
+        # Albedo within ±2 % of its nominal value.
+        assert r.rgb[pix][0] == pytest.approx(expected, rel=0.021)
