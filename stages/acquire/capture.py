@@ -3,7 +3,12 @@
 Thesis ch. 7. One capture is one node: the ToF frame (depth, amplitude),
 its filtered depth, the flash-view depth and LCD mask, and the colour
 images of a grid of camera positions — a light field LF[v, u, t, s, c] —
-all lit by the same adaptive flash (Sect. 7.8.2). With ``device:
+all lit by the same adaptive flash (Sect. 7.8.2). ``mode: single-shot``
+computes the mask from the ToF frame alone (Sect. 7.4,
+:func:`stages.acquire.flash.single_shot_mask`); ``mode: multi-shot`` first
+records an exposure series and a flash/no-flash pilot pair at the centre
+view (Sect. 7.5, :func:`stages.acquire.multishot.multi_shot_mask`) and
+adds their ``pilot_noflash``, ``pilot_flash`` and ``color_depth``. With ``device:
 simulated`` the stage starts its own device simulator on a free port of
 127.0.0.1 and stops it afterwards; with ``device: modbus`` it connects to
 ``host:port``. The whole capture is one tile: the hardware fires once per

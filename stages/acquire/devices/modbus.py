@@ -219,9 +219,10 @@ class ModbusLink:
                 if exc.final:
                     break
         tries = k + 1
+        retries = self.policy.retries
+        plural = "retry" if retries == 1 else "retries"
         message = (f"{what} on {self.host}:{self.port} failed: {last.reason} "
-                   f"({tries} attempt{'s' if tries > 1 else ''}"
-                   f"{'' if last.final else f', {self.policy.retries} retries'})")
+                   f"({tries} attempt{'s' if tries > 1 else ''}{'' if last.final else f', {retries} {plural}'})")
         if last.kind is DeviceExceptionError:
             raise DeviceExceptionError(message, last.code) from None
         raise last.kind(message) from None

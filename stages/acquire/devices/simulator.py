@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import concurrent.futures
 import logging
 import signal
 import tempfile
@@ -139,8 +140,8 @@ class DeviceSimulator:
             fut = asyncio.run_coroutine_threadsafe(self._server.shutdown(), self._loop)
             try:
                 fut.result(10)
-            except Exception:  # noqa: BLE001 - the loop may already be gone
-                pass
+            except (Exception, asyncio.CancelledError, concurrent.futures.CancelledError):  # noqa: BLE001
+                pass  # the loop may already be gone
         self._thread.join(10)
         self._thread = None
         if self._tmp is not None:
@@ -190,6 +191,10 @@ class DeviceSimulator:
         self.devices.attach(server, asyncio.get_running_loop())
         self._ready.set()
         await server.serving
+        pending = [t for t in asyncio.all_tasks() if t is not asyncio.current_task()]
+        for task in pending:  # late answers still sleeping, captures in flight
+            task.cancel()
+        await asyncio.gather(*pending, return_exceptions=True)
 
     # --- request hook ---------------------------------------------------------------------
 
