@@ -109,10 +109,10 @@ def check_compensation_range(distance, *, d_off, d_sub, i_sub, i_max=255.0) -> f
     """
     d_cmax = max_compensation_depth(d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
     d = np.asarray(distance)
-    d = d[np.isfinite(d)]
-    if d.size == 0 or d.max() <= d_cmax:
+    far = float(np.max(d, where=np.isfinite(d), initial=-np.inf))
+    if far <= d_cmax:
         return d_cmax
-    far = float(d.max())
+    d = d[np.isfinite(d)]
     i_ok = i_max * d_sub**2 * (far - d_off) ** 2 / ((d_sub - d_off) ** 2 * far**2)
     si, sm = np.sqrt(i_sub), np.sqrt(i_max)
     den = sm * d_sub - si * far
@@ -125,7 +125,7 @@ def check_compensation_range(distance, *, d_off, d_sub, i_sub, i_max=255.0) -> f
     return d_cmax
 
 
-def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float = 2.0, max_shift: int = 4,
+def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float = 2.0, max_shift: int = 3,
                            sigma_s: float = 2.0, sigma_h: float = 0.1) -> np.ndarray:
     """Move depth edges towards the far side, so that misaligned edges err on the shallow side, Eq. 7.8.
 
@@ -140,7 +140,9 @@ def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float =
         Contour shift per metre of depth step (pixels / m): an edge with a
         local jump of Delta d moves by min(width * Delta d, max_shift) pixels.
     max_shift : int
-        Largest shift (pixels); also the radius of the filter support.
+        Largest shift (pixels); also the radius of the filter support. The
+        default 3 is half a ToF pixel in the default flash view (1 ToF pixel
+        ~ 6 flash pixels), the order of the misalignment the ToF resolution causes.
     sigma_s, sigma_h : float
         Widths of the spatial Gaussian g (pixels) and of h_p (m).
 
@@ -166,28 +168,36 @@ def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float =
     d = np.ascontiguousarray(depth, np.float32)
     if d.ndim != 2:
         raise ValueError(f"depth must be a 2-D flash-view depth map (H, W), got shape {d.shape}")
-    work = _fill_holes(d)
-    if work is None:
+    if not np.isfinite(d).any():
         return d.copy()
+    work = np.empty_like(d)
+    _fill_holes(d, work)
     mm = 1000.0  # Canny on int16 gradients in mm / pixel
     dx = cv2.Sobel(work, cv2.CV_16S, 1, 0, ksize=3, scale=mm / 8)
     dy = cv2.Sobel(work, cv2.CV_16S, 0, 1, ksize=3, scale=mm / 8)
     edges = cv2.Canny(dx, dy, 0.5 * edge_threshold * mm, edge_threshold * mm, L2gradient=True)
     out = d.copy()
-    _diffuse(d, work, out, edges, dx, dy, np.float32(width / mm), int(max_shift), np.float32(sigma_s),
+    r = int(max_shift)
+    dmin = cv2.erode(work, np.ones((2 * r + 1, 2 * r + 1), np.uint8), borderType=cv2.BORDER_REPLICATE)
+    _diffuse(d, work, dmin, out, edges, dx, dy, np.float32(width / mm), r, np.float32(sigma_s),
              np.float32(sigma_h))
     return out
 
 
-def _fill_holes(d):
-    finite = np.isfinite(d)
-    if not finite.any():
-        return None
-    return np.where(finite, d, d[finite].max()).astype(np.float32)
+@numba.njit(cache=True, nogil=True)
+def _fill_holes(d, out):
+    # holes (no depth) count as the farthest depth for the edge detector
+    far = -np.inf
+    for v in d.ravel():
+        if np.isfinite(v) and v > far:
+            far = v
+    flat = out.ravel()
+    for i, v in enumerate(d.ravel()):
+        flat[i] = v if np.isfinite(v) else far
 
 
 @numba.njit(cache=True, nogil=True)
-def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_h):
+def _diffuse(orig, src, dmin, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_h):
     H, W = src.shape
     inP = np.zeros((H, W), np.bool_)
     n_edges = 0
@@ -216,30 +226,28 @@ def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_
                     py_list[n], px_list[n] = py, px
                     n += 1
                 s += 0.5
-    _eq_7_8(orig, src, out, py_list[:n], px_list[:n], max_shift, sigma_s, sigma_h)
+    _eq_7_8(orig, src, dmin, out, py_list[:n], px_list[:n], max_shift, sigma_s, sigma_h)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _eq_7_8(orig, src, out, py_list, px_list, r, sigma_s, sigma_h):
+@numba.njit(cache=True, nogil=True, fastmath=True)
+def _eq_7_8(orig, src, dmin_img, out, py_list, px_list, r, sigma_s, sigma_h):
     H, W = src.shape
     ws = np.empty((2 * r + 1, 2 * r + 1), np.float32)
     for a in range(-r, r + 1):
         for b in range(-r, r + 1):
             ws[a + r, b + r] = np.exp(-(a * a + b * b) / (2.0 * sigma_s * sigma_s))
-    ih = -0.5 / (sigma_h * sigma_h)
-    for k in numba.prange(len(py_list)):  # Eq. 7.8 on P; every k writes its own pixel
+    ih = np.float32(-0.5) / (sigma_h * sigma_h)
+    cut = np.float32(-30.0)  # weights below e^-30 change nothing
+    for k in range(len(py_list)):  # Eq. 7.8 on P
         y, x = py_list[k], px_list[k]
         y0, y1, x0, x1 = max(y - r, 0), min(y + r, H - 1), max(x - r, 0), min(x + r, W - 1)
-        dmin = np.inf
-        for yy in range(y0, y1 + 1):
-            for xx in range(x0, x1 + 1):
-                dmin = min(dmin, src[yy, xx])
-        num, den = 0.0, 0.0
+        dmin = dmin_img[y, x]  # shallowest depth of the window (cv2.erode)
+        num, den = np.float32(0.0), np.float32(0.0)
         for yy in range(y0, y1 + 1):
             for xx in range(x0, x1 + 1):
                 v = src[yy, xx]
-                e = (dmin - v) ** 2 * ih
-                if e > -30.0:  # weights below e^-30 change nothing
+                e = (dmin - v) * (dmin - v) * ih
+                if e > cut:
                     wgt = ws[yy - y + r, xx - x + r] * np.exp(e)
                     num += wgt * v
                     den += wgt

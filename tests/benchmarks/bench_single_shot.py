@@ -15,6 +15,7 @@ reprojected depth against the depth rendered directly in the flash view.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import warnings
 
@@ -71,7 +72,11 @@ def main(repeat=30):
         t0 = time.perf_counter()
         single_shot_mask(frame.depth, frame.amplitude, calib, **kw)
         first = time.perf_counter() - t0
-        runs = [single_shot_mask(frame.depth, frame.amplitude, calib, **kw) for _ in range(repeat)]
+        runs, cpu = [], []
+        for _ in range(repeat):
+            c0 = time.process_time()
+            runs.append(single_shot_mask(frame.depth, frame.amplitude, calib, **kw))
+            cpu.append(time.process_time() - c0)
     steps = list(runs[0].timings)
     med = {k: 1e3 * np.median([r.timings[k] for r in runs]) for k in steps}
     print(f"single-shot chain, ToF {frame.depth.shape[1]}x{frame.depth.shape[0]} -> mask {shape[1]}x{shape[0]}, "
@@ -79,7 +84,9 @@ def main(repeat=30):
     for k in steps:
         print(f"  {k:15s} {med[k]:7.2f} ms")
     print(f"  total min {1e3 * min(r.timings['total'] for r in runs):.2f} ms, "
-          f"max {1e3 * max(r.timings['total'] for r in runs):.2f} ms")
+          f"max {1e3 * max(r.timings['total'] for r in runs):.2f} ms; CPU time of this process per run: "
+          f"median {1e3 * np.median(cpu):.2f} ms, min {1e3 * min(cpu):.2f} ms (all threads; wall time above "
+          f"includes waiting for the shared cores: load average {os.getloadavg()[0]:.1f})")
     res = runs[0]
     ts = []
     for _ in range(max(repeat // 3, 3)):
@@ -99,7 +106,8 @@ def main(repeat=30):
     print(f"mask range [{res.mask.min():.3f}, {res.mask.max():.3f}], d_sub {res.d_sub:.2f} m, "
           f"d_cmax {res.d_cmax:.2f} m")
     total = med["total"]
-    print(f"total {total:.2f} ms vs target 30 ms ({'PASS' if total < 30 else 'FAIL'}); thesis: 64 ms (2008 GPU)")
+    print(f"total {total:.2f} ms wall (median), {1e3 * min(r.timings['total'] for r in runs):.2f} ms best, vs "
+          f"target 30 ms ({'PASS' if total < 30 else 'FAIL'} on the median); thesis: 64 ms (2008 GPU)")
 
 
 if __name__ == "__main__":
