@@ -168,6 +168,7 @@ def _lf_attrs(params: Params) -> dict:
 
 def _plan(inputs, params: Params) -> Plan:
     from stages.acquire.devices.registers import load_register_map
+    from stages.acquire.devices.rig import Rig
     from stages.acquire.flash import max_compensation_depth
 
     regs = load_register_map()
@@ -191,7 +192,8 @@ def _plan(inputs, params: Params) -> Plan:
     d_cmax = max_compensation_depth(d_off=params.d_off, d_sub=params.d_sub, i_sub=params.I_sub, i_max=i_max)
     attrs = dict(_lf_attrs(params), capture_id=params.capture_id, device=params.device, mode=params.mode,
                  flash=params.flash, d_off=params.d_off, d_sub=params.d_sub, I_sub=params.I_sub,
-                 d_cmax=d_cmax if np.isfinite(d_cmax) else None, source="acquire (Modbus devices)")
+                 d_cmax=d_cmax if np.isfinite(d_cmax) else None, source="acquire (Modbus devices)",
+                 calibration="input node" if inputs.get("calibration") is not None else Rig().as_attrs())
     if params.mode == "multi-shot":
         for name in ("pilot_noflash", "pilot_flash"):
             arrays[name] = ArraySpec((h, w, 3), "float32", (h, w, 3), kind="image",
