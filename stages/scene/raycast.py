@@ -101,3 +101,68 @@ def any_hit(origins, dirs, dist, planes, plane_ids, spheres, sphere_ids, skip, o
                     hit = True
                     break
         out[i] = hit
+
+
+def pack_lights(lights):
+    """Rows [kind, x, y, z, r, g, b]: kind 0 a point light at (x, y, z), 1 a directional light travelling
+    along (x, y, z); None if some light is of another type."""
+    from stages.scene.lights import DirectionalLight, PointLight
+
+    rows = []
+    for light in lights:
+        if isinstance(light, PointLight):
+            rows.append([0.0, *light.position, *light.intensity])
+        elif isinstance(light, DirectionalLight):
+            rows.append([1.0, *light.direction, *light.intensity])
+        else:
+            return None
+    return np.array(rows, dtype=np.float64).reshape(-1, 7)
+
+
+@numba.jit(**_JIT)
+def shade_points(points, normals, to_viewer, albedo, ks, shininess, lights, ambient, shadows,
+                 planes, plane_ids, spheres, sphere_ids, skip, diffuse, specular):
+    """The loop of :func:`stages.scene.lights.shade` for point and directional lights, shadows by any-hit."""
+    for i in range(points.shape[0]):
+        px, py, pz = points[i, 0], points[i, 1], points[i, 2]
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        i0, i1, i2 = ambient[0], ambient[1], ambient[2]
+        s0, s1, s2 = 0.0, 0.0, 0.0
+        for j in range(lights.shape[0]):
+            if lights[j, 0] == 0.0:
+                lx, ly, lz = lights[j, 1] - px, lights[j, 2] - py, lights[j, 3] - pz
+                dist = np.sqrt(lx * lx + ly * ly + lz * lz)
+                safe = max(dist, 1e-12)
+                lx, ly, lz = lx / safe, ly / safe, lz / safe
+                fall = 1.0 / (safe * safe)
+            else:
+                lx, ly, lz = -lights[j, 1], -lights[j, 2], -lights[j, 3]
+                dist, fall = np.inf, 1.0
+            cos = nx * lx + ny * ly + nz * lz
+            if not cos > 0.0:
+                continue
+            if shadows:
+                blocked = False
+                for k in range(planes.shape[0]):
+                    if plane_ids[k] != skip and _plane_t(planes, k, px, py, pz, lx, ly, lz) < dist:
+                        blocked = True
+                        break
+                if not blocked:
+                    for k in range(spheres.shape[0]):
+                        if sphere_ids[k] != skip and _sphere_t(spheres, k, px, py, pz, lx, ly, lz) < dist:
+                            blocked = True
+                            break
+                if blocked:
+                    continue
+            e = fall * cos
+            i0, i1, i2 = i0 + lights[j, 4] * e, i1 + lights[j, 5] * e, i2 + lights[j, 6] * e
+            if ks[0] > 0.0 or ks[1] > 0.0 or ks[2] > 0.0:
+                mx, my, mz = 2.0 * cos * nx - lx, 2.0 * cos * ny - ly, 2.0 * cos * nz - lz
+                rv = mx * to_viewer[i, 0] + my * to_viewer[i, 1] + mz * to_viewer[i, 2]
+                if rv > 0.0:
+                    e = fall * rv ** shininess
+                    s0 += lights[j, 4] * ks[0] * e
+                    s1 += lights[j, 5] * ks[1] * e
+                    s2 += lights[j, 6] * ks[2] * e
+        diffuse[i, 0], diffuse[i, 1], diffuse[i, 2] = albedo[i, 0] * i0, albedo[i, 1] * i1, albedo[i, 2] * i2
+        specular[i, 0], specular[i, 1], specular[i, 2] = s0, s1, s2

@@ -61,6 +61,10 @@ class Scene:
         object.__setattr__(self, "_packed", raycast.pack(self.objects))
         object.__setattr__(self, "_others", tuple(
             k for k, o in enumerate(self.objects) if not isinstance(o, (Plane, Sphere))))
+        lights = raycast.pack_lights(self.lights)
+        # The compiled shader handles point/directional lights and plane/sphere occluders.
+        compiled = lights is not None and not (self.shadows and self._others)
+        object.__setattr__(self, "_lights", lights if compiled else None)
 
     def with_lights(self, lights, *, ambient=None) -> "Scene":
         """The same geometry under other ``lights`` (and ``ambient``, if given)."""
@@ -159,6 +163,21 @@ def _occluded(scene: Scene, skip: int):
     return test
 
 
+def _shade(scene: Scene, k: int, points, normals, to_viewer, albedo):
+    """Diffuse and specular radiance of points on object ``k`` (see :func:`stages.scene.lights.shade`)."""
+    mat = scene.objects[k].material
+    if scene._lights is None:
+        return shade(points, normals, to_viewer, albedo, mat, scene.lights, scene.ambient,
+                     _occluded(scene, k) if scene.shadows else None)
+    diffuse, specular = np.empty_like(points), np.empty_like(points)
+    skip = k if getattr(scene.objects[k], "convex", False) else -1
+    raycast.shade_points(points, np.ascontiguousarray(normals), np.ascontiguousarray(to_viewer),
+                         np.ascontiguousarray(albedo, dtype=np.float64), np.asarray(mat.specular),
+                         float(mat.shininess), scene._lights, np.asarray(scene.ambient), bool(scene.shadows),
+                         *scene._packed, skip, diffuse, specular)
+    return diffuse, specular
+
+
 def trace(scene: Scene, origin, dirs, *, shading=True) -> dict:
     """Cast rays ``origin + t·dirs`` (origin (3,), dirs (N, 3)) and shade the hits.
 
@@ -189,9 +208,7 @@ def trace(scene: Scene, origin, dirs, *, shading=True) -> dict:
         if shading:
             to_viewer = -d / np.linalg.norm(d, axis=-1, keepdims=True)
             biased = p + SHADOW_BIAS * normal
-            occluded = _occluded(scene, k) if scene.shadows else None
-            diffuse, specular = shade(biased, normal, to_viewer, albedo, obj.material, scene.lights,
-                                      scene.ambient, occluded)
+            diffuse, specular = _shade(scene, k, biased, normal, to_viewer, albedo)
             out["diffuse"][idx] = diffuse
             out["specular"][idx] = specular
     return out

@@ -7,6 +7,7 @@ import pytest
 
 from stages.scene import (Checker, Constant, DirectionalLight, Material, Noise, PinholeCamera, Plane, PointLight,
                           Scene, Sphere, Stripes, render)
+from stages.scene import scenes
 from stages.scene.lights import shade
 
 F = 50.0
@@ -148,3 +149,17 @@ def test_mesh_uv_texture_coordinates_are_interpolated():
     r = render(Scene([Mesh(verts, [(0, 1, 2), (0, 2, 3)], material=mat, uv=uv)], [], ambient=1.0), CAM)
     x = r.position[r.hit][:, 0].astype(np.float64)
     np.testing.assert_allclose(r.albedo[r.hit][:, 0], 0.5 * (1 + np.cos(np.pi * (x + 0.5))), atol=1e-5)
+
+
+def test_compiled_shader_agrees_with_the_numpy_definition():
+    # `lights.shade` (numpy, any light type, any occluder) is the definition; scenes of planes, spheres,
+    # point and directional lights take the compiled loop. Force the numpy path and compare.
+    scene = scenes.get("specular")
+    assert scene._lights is not None
+    reference = Scene(scene.objects, scene.lights, scene.ambient, scene.background, scene.shadows)
+    object.__setattr__(reference, "_lights", None)
+    cam = PinholeCamera((0.02, -0.01, 0), (0, 0, -1), (0, 1, 0), 40.0, (32, 32))
+    fast, slow = render(scene, cam), render(reference, cam)
+    np.testing.assert_allclose(fast.rgb, slow.rgb, atol=1e-6)
+    np.testing.assert_allclose(fast.specular, slow.specular, atol=1e-6)
+    assert fast.specular.max() > 0.1 and (fast.rgb < 0.3).mean() > 0.05  # highlights and shadows present
