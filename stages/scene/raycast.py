@@ -1,9 +1,11 @@
-"""Compiled ray casting of planes and spheres: nearest hit and any-hit (shadow) tests.
+"""Compiled (numba) kernels of the ray caster: nearest hit, any-hit shadow tests, shading.
 
 The readable definitions are the primitives' ``intersect`` methods in
-:mod:`stages.scene.geometry`; these numba loops compute the same ray
-parameters (same formulas, float64) over all rays and all planes and spheres
-of a scene in one pass, without temporaries. Meshes use their numpy method.
+:mod:`stages.scene.geometry` and :func:`stages.scene.lights.shade`; these
+loops compute the same quantities (same formulas, float64) over all rays and
+all planes and spheres of a scene in one pass, without temporaries (tests
+check they agree). Meshes, other primitives and other light types use the
+numpy definitions.
 """
 
 from __future__ import annotations

@@ -2,6 +2,9 @@
 
 ``render(scene, camera)`` gives a shaded image together with exact geometry
 (depth along the optical axis, world position, normal, albedo) per pixel.
+Planes, spheres, point and directional lights go through the compiled
+kernels of :mod:`stages.scene.raycast`; meshes (and any other primitive with
+``intersect``/``surface`` methods) through their numpy methods.
 """
 
 from __future__ import annotations
