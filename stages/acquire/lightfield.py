@@ -154,7 +154,7 @@ def hci_layout(path) -> Layout:
                   "focus_distance": float(extr["focus_distance_m"])}
         meta = parser["meta"] if parser.has_section("meta") else {}
         drange = (float(meta["disp_min"]), float(meta["disp_max"])) if "disp_min" in meta else None
-    except (configparser.Error, KeyError, ValueError) as exc:
+    except (configparser.Error, KeyError, ValueError, UnicodeDecodeError) as exc:
         raise LightFieldFileError(f"{cfg_path}: not a valid HCI parameters.cfg ({exc!r}); expected sections "
                                   "[intrinsics] image_resolution_x_px, image_resolution_y_px, focal_length_mm, "
                                   "sensor_size_mm and [extrinsics] num_cams_x, num_cams_y, baseline_mm, "
@@ -208,8 +208,12 @@ def folder_layout(path, format="auto") -> Layout:
     encoding = spec.get("encoding")
     if encoding not in (None, "srgb", "linear"):
         raise LightFieldFileError(f"{sidecar}: encoding={encoding!r} must be 'srgb' or 'linear'")
-    camera = {"baseline": _length(spec["baseline"], "baseline", sidecar),
-              "focal_length_px": float(spec["focal_length_px"]),
+    try:
+        f_px = float(spec["focal_length_px"])
+    except (TypeError, ValueError):
+        raise LightFieldFileError(f"{sidecar}: focal_length_px={spec['focal_length_px']!r} must be a number "
+                                  "(pixels)") from None
+    camera = {"baseline": _length(spec["baseline"], "baseline", sidecar), "focal_length_px": f_px,
               "focus_distance": _length(spec["focus_distance"], "focus_distance", sidecar)}
     for key, value in camera.items():
         if not value > 0:
@@ -276,7 +280,7 @@ def _raw_postprocess_args(demosaic, white_balance, color_space):
 
 
 def read_view(lay: Layout, k: int, *, raw_args=None, expected=None) -> np.ndarray:
-    """View file ``k`` (row-major index) as (h, w, c) float32 linear, checked against ``expected`` (h, w)."""
+    """View file ``k`` (row-major index) as (h, w, c) float32 linear, checked against ``expected`` (h, w[, c])."""
     path = lay.views[k]
     if lay.format == "raw":
         import rawpy
@@ -296,11 +300,13 @@ def read_view(lay: Layout, k: int, *, raw_args=None, expected=None) -> np.ndarra
             np.float32)
         if (lay.encoding or ("srgb" if integer else "linear")) == "srgb":
             img = srgb_to_linear(img)
-    if img.shape[2] == 4:
-        img = img[..., :3]
-    if expected is not None and img.shape[:2] != tuple(expected):
-        raise LightFieldFileError(f"{path}: view is {img.shape[0]}×{img.shape[1]} pixels, expected "
-                                  f"{expected[0]}×{expected[1]} like view 0 ({lay.views[0].name})")
+    if img.shape[2] in (2, 4):
+        img = img[..., :-1]  # drop alpha
+    if expected is not None and img.shape[:len(expected)] != tuple(expected):
+        raise LightFieldFileError(f"{path}: view is {img.shape[0]}×{img.shape[1]} pixels with {img.shape[2]} "
+                                  f"channels, expected {'×'.join(str(n) for n in expected[:2])} pixels"
+                                  f"{f' with {expected[2]} channels' if len(expected) > 2 else ''} like view 0 "
+                                  f"({lay.views[0].name})")
     return img
 
 
@@ -326,7 +332,7 @@ def load(lay: Layout, *, raw_args=None) -> LightField:
     lf = np.empty((nv, nu, h, w, c), dtype=np.float32)
     lf[0, 0] = first
     for k in range(1, nv * nu):
-        lf[k // nu, k % nu] = read_view(lay, k, raw_args=raw_args, expected=(h, w))
+        lf[k // nu, k % nu] = read_view(lay, k, raw_args=raw_args, expected=(h, w, c))
     disparity = None
     if lay.disparity_files:
         disparity = np.full((nv, nu, h, w), np.nan, dtype=np.float32)
@@ -458,7 +464,7 @@ def write_hci(path, lightfield, attrs, disparity=None) -> Path:
     with open(path / "parameters.cfg", "w") as f:
         cfg.write(f)
     for k in range(nv * nu):
-        code = np.rint(linear_to_srgb(lf[k // nu, k % nu]) * 255.0).astype(np.uint8)
+        code = np.rint(linear_to_srgb(np.nan_to_num(lf[k // nu, k % nu])) * 255.0).astype(np.uint8)
         write_image(path / f"input_Cam{k:03d}.png", code)
     if disparity is not None:
         if d.ndim == 2:
@@ -551,7 +557,7 @@ def kernel(tile, inputs, params: Params) -> dict:
     v, u = tile.index
     k = v * lay.grid[1] + u
     shape = tile.shape("lightfield")
-    out = {"lightfield": read_view(lay, k, raw_args=_raw_args(lay, params), expected=shape[2:4])[None, None]}
+    out = {"lightfield": read_view(lay, k, raw_args=_raw_args(lay, params), expected=shape[2:5])[None, None]}
     if "disparity" in tile.regions:
         d = read_disparity(lay, k, shape[2:4])
         d = np.full(shape[2:4], np.nan, np.float32) if d is None else d

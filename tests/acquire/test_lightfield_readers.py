@@ -71,6 +71,10 @@ def test_hci_bad_input(tmp_path, rendered):
     write_image(good / "input_Cam007.png", np.zeros((30, 32, 3), np.uint8))
     with pytest.raises(LightFieldFileError, match=r"input_Cam007.png.*30×32.*expected 32×32"):
         read_hci(good)
+    # A grey view among colour ones.
+    write_image(good / "input_Cam007.png", np.zeros((32, 32, 1), np.uint8))
+    with pytest.raises(LightFieldFileError, match=r"input_Cam007.png.*1 channels, expected 32×32 pixels with 3"):
+        read_hci(good)
     # An unreadable view file.
     (good / "input_Cam007.png").write_bytes(b"not a png")
     with pytest.raises(LightFieldFileError, match="input_Cam007.png"):
@@ -82,6 +86,9 @@ def test_hci_bad_input(tmp_path, rendered):
     # A parameters.cfg without the camera parameters.
     (good / "parameters.cfg").write_text("[intrinsics]\nfocal_length_mm = 100\n")
     with pytest.raises(LightFieldFileError, match="parameters.cfg.*image_resolution_x_px"):
+        read_hci(good)
+    (good / "parameters.cfg").write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(LightFieldFileError, match="parameters.cfg: not a valid HCI"):
         read_hci(good)
     with pytest.raises(ValueError, match="not empty"):
         write_hci(good, rendered.lightfield, rendered.attrs)
@@ -139,6 +146,7 @@ def test_folder_order_units_and_depth_range(tmp_path, rendered):
     ({"order": "zigzag"}, "order"),
     ({"disparity_range": None}, "disparity_range"),
     ({"focus_distance": -1.0}, "focus_distance"),
+    ({"focal_length_px": "500 px"}, "focal_length_px"),
     ({"files": ["a.exr", "b.exr", "c.exr", "d.exr", "e.exr", "nothere.exr"]}, "nothere.exr"),
 ])
 def test_folder_bad_sidecar(tmp_path, rendered, change, match):
@@ -208,7 +216,7 @@ def test_raw_bad_input(tmp_path):
     with pytest.raises(LightFieldFileError, match="c.dng: no such raw file"):
         read_raw([good, tmp_path / "c.dng"], **kw)
     write_dng(tmp_path / "d.dng", _bayer([0.2, 0.2, 0.2], (24, 36)))
-    with pytest.raises(LightFieldFileError, match=r"d.dng: view is 24×36 pixels, expected 24×32"):
+    with pytest.raises(LightFieldFileError, match=r"d.dng: view is 24×36 pixels.*expected 24×32 pixels"):
         read_raw([good, tmp_path / "d.dng"], **kw)
     with pytest.raises(ValueError, match="demosaic"):
         read_raw([good, good], demosaic="magic", **kw)

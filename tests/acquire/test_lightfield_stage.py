@@ -77,7 +77,7 @@ def test_folder_stage_refuses_a_view_of_the_wrong_size(tmp_path, rendered):
         write_image(tmp_path / f"v{k}.exr", rendered.lightfield[0, k] if k != 3 else rendered.lightfield[0, 0, :16])
     (tmp_path / "lightfield.yaml").write_text(yaml.safe_dump({
         "grid": [2, 2], "baseline": 0.01, "focal_length_px": 30, "focus_distance": 1.5, "disparity_range": [0, 1]}))
-    with pytest.raises(lightfield.LightFieldFileError, match=r"v3.exr: view is 16×32 pixels, expected 32×32"):
+    with pytest.raises(lightfield.LightFieldFileError, match=r"v3.exr: view is 16×32 pixels.*expected 32×32 pixels"):
         run_plan(lightfield.STAGE, {}, lightfield.Params(path=str(tmp_path)))
 
 
