@@ -145,7 +145,10 @@ class Store:
                 changed = True
             out[p] = cache[ident]
         if changed:
-            atomic_write_json(cache_path, cache)
+            try:
+                atomic_write_json(cache_path, cache)
+            except OSError:
+                pass  # the cache only saves re-hashing; a read-only or absent store still works
         return out
 
 

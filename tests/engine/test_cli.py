@@ -100,3 +100,10 @@ def test_progress_bars_when_enabled(capsys):
     err = capsys.readouterr().err
     assert "scene: 100%" in err and "4/4" in err and "depth:   0%" in err and "0/2" in err
     assert not Progress({"scene": (1, 1)}, enabled=False)._bars
+
+
+def test_status_of_a_source_stage_on_a_fresh_store(workdir, write_workflow, cli):
+    np.save(workdir / "data.npy", np.arange(16.0))
+    wf = write_workflow({"f": {"uses": "tests.engine.toystages.filesrc", "params": {"path": "data.npy"}}})
+    code, out, err = cli("status", wf)
+    assert code == 0 and out.split()[1] == "missing", err
