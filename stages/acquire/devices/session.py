@@ -78,8 +78,9 @@ def capture(params, *, calibration=None, rig: Rig = Rig()) -> dict:
     calib = calibration or rig_calibration(rig, resolution=params.resolution,
                                            focal_length_px=params.focal_length_px)
     with connect(params, rig=rig) as link:
-        tof, flash, camera = ToFCamera(link), FlashUnit(link), ColourCamera(
-            link, capture_timeout=params.capture_timeout)
+        tof = ToFCamera(link, frame_timeout=params.capture_timeout)
+        flash = FlashUnit(link)
+        camera = ColourCamera(link, capture_timeout=params.capture_timeout)
         tof.configure(modulation_frequency=params.modulation_frequency, exposure=params.tof_exposure)
         camera.configure(exposure=params.exposure, resolution=params.resolution,
                          focal_length_px=params.focal_length_px, fmt=params.format)

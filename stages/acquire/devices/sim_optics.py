@@ -172,8 +172,13 @@ class SimulatedOptics:
         return np.clip(exposure, 0.0, 1.0) ** (1.0 / self.response_gamma)
 
     def _geometry_uncached(self, camera) -> dict:
-        from stages.scene.render import render
+        """Exact per-pixel geometry of ``camera``'s view (no shading: the devices shade)."""
+        from stages.scene.render import trace
 
-        res = render(self.scene, camera)
-        return {"depth": res.depth, "position": res.position.astype(np.float64),
-                "normal": res.normal.astype(np.float64), "albedo": res.albedo, "hit": res.hit}
+        h, w = camera.resolution
+        g = trace(self.scene, camera.position, camera.rays().reshape(-1, 3), shading=False)
+        hit = (g["index"] >= 0).reshape(h, w)
+        # a ray direction has unit component along the optical axis: t is the depth
+        depth = np.where(hit, g["t"].reshape(h, w), np.inf).astype(np.float32)
+        return {"depth": depth, "position": g["position"].reshape(h, w, 3), "normal": g["normal"].reshape(h, w, 3),
+                "albedo": g["albedo"].reshape(h, w, 3).astype(np.float32), "hit": hit}

@@ -47,7 +47,7 @@ class ToFCamera(Device):
 
     kind = "tof"
 
-    def __init__(self, link, *, frame_timeout: float = 5.0, poll_interval: float = 0.002):
+    def __init__(self, link, *, frame_timeout: float = 30.0, poll_interval: float = 0.002):
         super().__init__(link, poll_interval=poll_interval)
         self.frame_timeout = float(frame_timeout)
 
