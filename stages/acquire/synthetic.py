@@ -72,6 +72,10 @@ class Params:
             raise ValueError(f"synthetic_lightfield.scene={self.scene!r} is unknown; choose one of {scenes.names()}")
         if "seed" in self.scene_options:
             raise ValueError("synthetic_lightfield.scene_options must not hold 'seed': use the seed parameter")
+        try:
+            scenes.get(self.scene, **self.scene_options)
+        except ValueError as exc:
+            raise ValueError(f"synthetic_lightfield.scene_options={self.scene_options!r}: {exc}") from None
 
 
 def _setup(params: Params):

@@ -59,6 +59,8 @@ def test_schema_matches_the_params_dataclass():
 @pytest.mark.parametrize("kw, match", [
     ({"grid": (0, 3)}, "grid"), ({"resolution": (8,)}, "resolution"), ({"baseline": -0.1}, "baseline"),
     ({"supersample": 0}, "supersample"), ({"scene": "nope"}, "scene"), ({"scene_options": {"seed": 1}}, "seed"),
+    ({"scene": "plane", "scene_options": {"colour": "red"}}, "scene_options.*bad options"),
+    ({"scene": "two_planes", "scene_options": {"near": 3.0, "far": 2.0}}, "near"),
 ])
 def test_bad_params_are_refused(kw, match):
     with pytest.raises(ValueError, match=match):

@@ -147,3 +147,19 @@ def test_patches_radiance_follows_the_flash_falloff():
         expected = 0.4 * 2.0 * (z / dist) / dist**2
         # Albedo within ±2 % of its nominal value.
         assert r.rgb[pix][0] == pytest.approx(expected, rel=0.021)
+
+
+def test_default_setup_of_a_scene_without_hints():
+    sc = _plane_scene(2.0)
+    with pytest.raises(ValueError, match="pass focus_distance"):
+        default_setup(sc, (32, 48))
+    with pytest.raises(ValueError, match="pass baseline"):
+        default_setup(sc, (32, 48), focus_distance=2.5)
+    b, f, zf = default_setup(sc, (32, 48), focus_distance=2.5, baseline=0.01)
+    # f_px = (w/2)/tan(fov/2) with tan(fov/2) = 0.45.
+    assert (b, zf) == (0.01, 2.5) and f == pytest.approx(24 / 0.45)
+    # With hints, the baseline puts the largest |disparity| of the depth range at max_disparity.
+    sc = scenes.get("lambertian")
+    b, f, zf = default_setup(sc, (64, 64))
+    near, far = sc.hints["depth_range"]
+    assert max(abs(f * b * (1 / near - 1 / zf)), abs(f * b * (1 / far - 1 / zf))) == pytest.approx(1.8)
