@@ -5,7 +5,7 @@ import pytest
 
 from stages.acquire.devices.colour_camera import ColourCamera, demosaic_rggb
 from stages.acquire.devices.flash_unit import FlashUnit
-from stages.acquire.devices.modbus import DeviceExceptionError, LinkPolicy, ModbusLink
+from stages.acquire.devices.modbus import DeviceError, DeviceExceptionError, LinkPolicy, ModbusLink
 from stages.acquire.devices.registers import RegisterRangeError
 from stages.acquire.devices.sim_devices import bayer_rggb
 from stages.acquire.devices.simulator import DeviceSimulator
@@ -143,3 +143,12 @@ def test_dng_frames_are_linear_bayer(sim, link):
 def test_demosaic_is_exact_on_constant_colour():
     e = np.broadcast_to(np.array([0.2, 0.5, 0.8]), (6, 8, 3))
     np.testing.assert_allclose(demosaic_rggb(bayer_rggb(e) / 65535.0), e, atol=1e-5)
+
+
+def test_a_failing_device_reports_its_error_bit_instead_of_timing_out(monkeypatch):
+    with DeviceSimulator(seed=1) as s, ModbusLink(s.host, s.port) as ln:
+        def broken(**kw):
+            raise RuntimeError("sensor unplugged")
+        monkeypatch.setattr(s.devices.optics, "tof_frame", broken)
+        with pytest.raises(DeviceError, match="acquisition failed"):
+            ToFCamera(ln, frame_timeout=10.0).trigger()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import functools
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,8 @@ import numpy as np
 from .registers import RegisterRangeError, frame_checksum, load_register_map, to_words
 from .rig import Rig
 from .sim_optics import SimulatedOptics
+
+LOG = logging.getLogger(__name__)
 
 
 def mask_path(directory, number: int) -> Path:
@@ -148,12 +151,17 @@ class SimulatedDevices:
         self._spawn(self._acquire_tof_later())
 
     async def _acquire_tof_later(self):
-        await asyncio.sleep(0)
-        await self.loop.run_in_executor(None, self.optics.tof_truth)  # warm the geometry cache
-        self.acquire_tof()
+        try:
+            await self.loop.run_in_executor(None, self.optics.tof_truth)  # warm the geometry cache
+            self.acquire_tof()
+        except Exception:
+            LOG.exception("simulated ToF camera: acquisition failed")
+            self.set_bits("tof", ERROR=True, BUSY=False)
+            raise
 
     def acquire_tof(self) -> None:
         """Integrate a new ToF frame into the data blocks (frame counter + 1, new checksum)."""
+        self.set_bits("tof", ERROR=False)
         counter = (int(self.get("tof", "FRAME_COUNTER")) + 1) & 0xFFFF
         rng = np.random.default_rng([self.seed, counter])
         frame = self.optics.tof_frame(rng=rng, modulation_frequency=float(self.get("tof", "MODULATION_FREQUENCY")),
@@ -210,7 +218,8 @@ class SimulatedDevices:
         fmt = {v: k for k, v in self.map["camera"]["FORMAT"].enum.items()}[int(settings["FORMAT"])]
         try:
             await self.loop.run_in_executor(None, self._render_frame, settings, flash, number, fmt)
-        except Exception:  # noqa: BLE001 - the device reports ERROR; the driver's wait names it
+        except Exception:
+            LOG.exception("simulated colour camera: capture failed")
             self.set_bits("camera", ERROR=True, BUSY=False, READY=True)
             raise
         self.set("camera", "FRAME_NUMBER", number)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .device import Device
-from .modbus import TornFrameError
+from .modbus import DeviceError, TornFrameError
 from .registers import frame_checksum
 
 _HEADER = ("STATUS", "FRAME_COUNTER", "CHECKSUM", "WIDTH", "HEIGHT")
@@ -67,10 +67,14 @@ class ToFCamera(Device):
         before = int(self.read("FRAME_COUNTER"))
         self.write("TRIGGER", 1)
 
+        bits = self.map["STATUS"].bits
+
         def done():
             head = self.read_many("STATUS", "FRAME_COUNTER")
-            ready = int(head["STATUS"]) & 1 << self.map["STATUS"].bits["READY"]
-            return ready and int(head["FRAME_COUNTER"]) != before
+            status = int(head["STATUS"])
+            if status & 1 << bits["ERROR"]:
+                raise DeviceError(f"tof on {self.link.host}:{self.link.port}: acquisition failed (ERROR bit)")
+            return status & 1 << bits["READY"] and int(head["FRAME_COUNTER"]) != before
 
         self.wait_until("ToF frame acquisition", done, timeout=self.frame_timeout)
         return int(self.read("FRAME_COUNTER"))
