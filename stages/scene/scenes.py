@@ -9,21 +9,27 @@ depth range, target disparity) from which
 with the defaults a 9×9 grid of 128² views has disparities within about
 ±2 px per view step, like the HCI benchmark.
 
-======== ========================================== ============= ==========
-name     content                                    depth (m)     Z_f (m)
-======== ========================================== ============= ==========
-plane    one textured fronto-parallel plane         ``depth``     2.0
-lambertian  fronto-parallel planes, a slanted plane, 1.2 – 4.0    2.2
-         a sphere, occlusions; diffuse
-specular the lambertian geometry with strong Phong  1.2 – 4.0     2.2
-         highlights from a light near the cameras
-thin     bars and wires 1–5 px wide and occlusion   1.2 – 3.5     2.0
-         edges in front of a textured wall
-patches  six grey patches at 1, 2, …, 6 m, lit by   1.0 – 6.5     2.0
-         a flash at the origin (falloff test)
-two_planes  a near plane covering the left half of  1.5 – 3.0     2.0
-         a far plane
-======== ========================================== ============= ==========
+=========== ============================================= =========== =======
+name        content                                       depth (m)   Z_f (m)
+=========== ============================================= =========== =======
+plane       one textured fronto-parallel plane            ``depth``   2.0
+lambertian  fronto-parallel planes, a 45° slanted plane,  1.2 – 4.0   2.2
+            a sphere, occlusions, a shadow; diffuse
+specular    the lambertian geometry with strong Phong     1.2 – 4.0   2.2
+            highlights from two point lights by the
+            cameras
+thin        bars (1–3 px) and wires (~1 px) and an        1.2 – 3.5   2.0
+            occlusion edge in front of a textured wall
+patches     six grey patches at 1, 2, …, 6 m, lit by a    1.0 – 6.5   2.0
+            flash at the origin (falloff test)
+two_planes  a near plane covering the left half of a far  1.5 – 3.0   2.0
+            plane
+=========== ============================================= =========== =======
+
+With the default camera set-up (:func:`stages.scene.lightfield.default_setup`)
+the disparity ranges of a 9×9 grid of 128² views are (px per view step):
+lambertian and specular [−0.97, +1.80], thin [−1.16, +1.80], patches
+[−1.25, +1.80], two_planes [−1.80, +1.80], plane (1.5 m) +0.60.
 """
 
 from __future__ import annotations
@@ -111,7 +117,7 @@ def specular(*, seed=0) -> Scene:
 def thin(*, seed=0) -> Scene:
     """Vertical bars (1–4 cm), horizontal wires (8–15 mm) and a diagonal bar before a wall at 3.5 m.
 
-    At 128² pixels (f_px ≈ 142) the bars are about 1–5 px wide.
+    At 128² pixels (f_px ≈ 142) the bars are about 1–3 px wide and the wires about 1 px.
     """
     bright = dict(low=(0.55, 0.5, 0.4), high=(1.0, 0.95, 0.85))
     objects = [_wall(3.5, Material(Noise(scale=0.2, octaves=5, seed=seed, low=(0.02, 0.02, 0.05),
