@@ -229,7 +229,8 @@ def _diffuse(orig, src, dmin, out, edges, dx, dy, width_mm, max_shift, sigma_s, 
     _eq_7_8(orig, src, dmin, out, py_list[:n], px_list[:n], max_shift, sigma_s, sigma_h)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=True)
+# fastmath without "nnan"/"ninf": inf marks pixels without depth
+@numba.njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
 def _eq_7_8(orig, src, dmin_img, out, py_list, px_list, r, sigma_s, sigma_h):
     H, W = src.shape
     ws = np.empty((2 * r + 1, 2 * r + 1), np.float32)

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 
 import cv2
+import numba
 import numpy as np
 
 from stages.acquire.flash import check_compensation_range, compensation_mask, shallow_edge_diffusion
@@ -68,36 +69,41 @@ def joint_bilateral_upsample(depth, image, *, n: int, size: int = 5, sigma_s: fl
         raise ValueError(f"size = {size!r} must be an odd positive integer")
     n, r = int(n), int(size) // 2
     sigma_s = n * (size - 1) / 4 if sigma_s is None else sigma_s
+    o = (n - 1) // 2  # the strided grid p = o + n i of Eq. 7.12
+    out = np.empty(d.shape, np.float32)
+    _jbu(np.ascontiguousarray(d), np.ascontiguousarray(im), out, n, r, o, np.float32(sigma_s), np.float32(sigma_c))
+    return out
+
+
+# fastmath without "nnan"/"ninf": inf marks pixels without depth
+@numba.njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+def _jbu(d, im, out, n, r, o, sigma_s, sigma_c):
     h, w = d.shape
-    o = (n - 1) // 2
-    gy, gx = np.arange(o, h, n), np.arange(o, w, n)        # the strided grid p of Eq. 7.12
-    dg = d[np.ix_(gy, gx)]
-    vg = np.isfinite(dg)
-    dg = np.where(vg, dg, 0).astype(np.float32)
-    ig = im[np.ix_(gy, gx)]
-    ys, xs = np.arange(h), np.arange(w)
-    cy = np.rint((ys - o) / n).astype(int)                  # nearest grid index of each pixel
-    cx = np.rint((xs - o) / n).astype(int)
-    num = np.zeros((h, w), np.float32)
-    den = np.zeros((h, w), np.float32)
-    ic = np.float32(-0.5 / sigma_c**2)
-    for a in range(-r, r + 1):
-        iy = cy + a
-        oky = (iy >= 0) & (iy < len(gy))
-        iy = np.clip(iy, 0, len(gy) - 1)
-        wy = np.exp(-(o + n * iy - ys) ** 2 / (2 * sigma_s**2)) * oky
-        for b in range(-r, r + 1):
-            ix = cx + b
-            okx = (ix >= 0) & (ix < len(gx))
-            ix = np.clip(ix, 0, len(gx) - 1)
-            wx = np.exp(-(o + n * ix - xs) ** 2 / (2 * sigma_s**2)) * okx
-            sel = np.ix_(iy, ix)
-            dc = ((im - ig[sel]) ** 2).sum(-1)
-            wgt = np.exp(dc * ic) * vg[sel] * (wy[:, None] * wx[None, :]).astype(np.float32)
-            num += wgt * dg[sel]
-            den += wgt
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / den, np.inf).astype(np.float32)
+    nc = im.shape[2]
+    gh, gw = (h - o + n - 1) // n, (w - o + n - 1) // n
+    ic = np.float32(-0.5) / (sigma_c * sigma_c)
+    isp = np.float32(-0.5) / (sigma_s * sigma_s)
+    for y in range(h):
+        cy = int(np.floor((y - o) / n + 0.5))
+        for x in range(w):
+            cx = int(np.floor((x - o) / n + 0.5))
+            num, den = np.float32(0.0), np.float32(0.0)
+            for iy in range(max(cy - r, 0), min(cy + r, gh - 1) + 1):
+                py = o + n * iy
+                for ix in range(max(cx - r, 0), min(cx + r, gw - 1) + 1):
+                    px = o + n * ix
+                    v = d[py, px]
+                    if not np.isfinite(v):
+                        continue
+                    dc = np.float32(0.0)
+                    for c in range(nc):
+                        t = im[y, x, c] - im[py, px, c]
+                        dc += t * t
+                    ds = np.float32((py - y) ** 2 + (px - x) ** 2)
+                    wgt = np.exp(dc * ic + ds * isp)
+                    num += wgt * v
+                    den += wgt
+            out[y, x] = num / den if den > 0 else np.inf
 
 
 def camera_response(images, exposure_times, *, samples: int = 70, smoothness: float = 10.0) -> np.ndarray:
