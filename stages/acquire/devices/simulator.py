@@ -124,10 +124,14 @@ class DeviceSimulator:
                                         **self._optics_kw)
         self._thread = threading.Thread(target=self._run, name="holoflow-device-simulator", daemon=True)
         self._thread.start()
-        self._ready.wait(30)
+        if not self._ready.wait(60):
+            self._error = TimeoutError("not listening after 60 s")
         if self._error is not None:
             self._thread.join(5)
             self._thread = None
+            if self._tmp is not None:
+                self._tmp.cleanup()
+                self._tmp = None
             raise RuntimeError(f"device simulator could not start on {HOST}:{self.requested_port}: "
                                f"{self._error}") from None
         return self
