@@ -86,11 +86,14 @@ def max_compensation_depth(*, d_off: float, d_sub: float, i_sub: float, i_max: f
     Thesis Eq. 7.11. f_c(d) = I_max is a quadratic in d,
     (a - b) d^2 + 2 b d_off d - b d_off^2 = 0 with a = I_sub (d_sub - d_off)^2,
     b = I_max d_sub^2; its roots are d = (-b d_off +- |d_off| sqrt(a b)) / (a - b),
-    and for d_off <= 0 the one with + is the positive one (it exists when a > b). The printed Eq. 7.11 has the same denominator a - b,
-    but its numerator "-I_max d_sub - sqrt(I_max I_sub (d_sub - d_off)^2 d_off d_sub)"
-    is not dimensionally consistent (terms in I m and I m^2); it reads as
-    -b d_off - |d_off| sqrt(a b) with lost factors, which is the negative root
-    for d_off < 0. We use the physical root, checked by f_c(d_cmax) = I_max.
+    and for d_off <= 0 the one with + is positive (it exists when a > b). The
+    printed Eq. 7.11 has the same denominator a - b, but its numerator
+    "-I_max d_sub - sqrt(I_max I_sub (d_sub - d_off)^2 d_off d_sub)" is not
+    dimensionally consistent (terms in I m and I m^2) and takes the square
+    root of a negative number for d_off < 0. With the lost factors restored
+    it reads -b d_off - |d_off| sqrt(a b), the negative root (-0.87 m for
+    d_off = -2 m, d_sub = 1.5 m, I_sub = 80, I_max = 255, where the + root
+    gives 6.52 m). We use the physical root, checked by f_c(d_cmax) = I_max.
     """
     _check_virtual_source(d_off, d_sub, i_sub)
     if not i_max > 0:

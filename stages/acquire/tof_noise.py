@@ -145,7 +145,8 @@ def simulate_tof(true_depth, amplitude, *, rng, modulation_frequency: float = 20
     if not 0.0 <= outlier_probability <= 1.0:
         raise ValueError(f"outlier_probability = {outlier_probability!r} must lie in [0, 1]")
     if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng).__name__}")
+        raise ValueError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+                         f"got {type(rng).__name__}")
     hit = np.isfinite(depth)
     a = np.where(hit, np.maximum(a, 0.0), 0.0)
     d_range = ambiguity_range(modulation_frequency)
