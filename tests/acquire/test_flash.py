@@ -145,3 +145,29 @@ def test_artistic_filters():
         color_filter(m, (2.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="image"):
         image_filter(m, np.full((4, 4, 3), 2.0))
+
+
+def test_single_shot_flash_depth_is_conservative_on_a_rendered_scene():
+    # exact ToF depth of two planes (1.5 m left, 3 m right): the flash-view depth must match the depth
+    # rendered directly from the flash away from the edge, and never be deeper than it (Sect. 7.4.2)
+    from stages.scene import scenes
+    from stages.scene.camera import PinholeCamera
+    from stages.scene.render import render
+
+    calib = default_calibration()
+    scene = scenes.get("two_planes")
+
+    def cam(name, scale=1):
+        c = calib.camera(name)
+        h, w = c["resolution"]
+        return PinholeCamera(position=c["position"], look_at=c["look_at"], up=c["up"],
+                             focal_length_px=c["focal_length_px"] / scale, resolution=(h // scale, w // scale))
+    tof = render(scene, cam("tof"))
+    res = single_shot_mask(tof.depth, np.full(tof.depth.shape, 500.0, np.float32), calib, d_off=-2.0, i_sub=80.0,
+                           d_sub=1.5, out_shape=(192, 256))
+    truth = render(scene, cam("flash", 4)).depth
+    both = np.isfinite(truth) & np.isfinite(res.flash_depth)
+    assert both.mean() > 0.9
+    rel = res.flash_depth[both] / truth[both] - 1
+    assert np.mean(np.abs(rel) < 1e-3) > 0.97         # exact away from the edge (measured 99.2 %)
+    assert np.mean(rel > 0.01) < 0.002                 # deeper than the truth: measured never
