@@ -131,6 +131,8 @@ def measure(resolution=(240, 320), focal_length_px=280.0):
             "plain_pred": float(np.median(i_f * p.I_sub / 255 * cos / r**2)),
             "adaptive": float(np.median((images["adaptive"] - images["off"])[inner].mean(-1) / albedo)),
             "virtual_pred": float(np.median(i_f * f_c * cos / r**2)),
+            "pixel_spread": np.percentile((images["adaptive"] - images["off"])[inner].mean(-1) / albedo
+                                          / (i_f * f_c * cos / r**2) - 1, [5, 95]),
             "cos": float(np.median(cos))})
     d_cmax = max_compensation_depth(d_off=p.d_off, d_sub=p.d_sub, i_sub=p.I_sub)
     return p, rows, d_cmax, seconds, notes, i_f
@@ -172,7 +174,7 @@ def main(argv=None) -> int:
         print(f"warning: {n}")
     print("\nflash light received / albedo (median over each patch), measured vs predicted")
     print(f"{'Z m':>5} {'r m':>6} {'plain':>8} {'1/r^2':>8} {'err':>7}   {'adaptive':>8} {'virtual':>8} {'err':>7}"
-          f"   {'B(r-d_off)^2':>12} {'B r^2':>7}")
+          f"   {'B(r-d_off)^2':>12} {'B r^2':>7}   {'per-pixel err p5..p95':>21}")
     sub = min(rows, key=lambda row: abs(row["depth"] - p.d_sub))
     worst = 0.0
     for row in rows:
@@ -186,7 +188,8 @@ def main(argv=None) -> int:
         mark = "" if row["r"] <= d_cmax else "  (beyond d_cmax: full power, 1/r^2)"
         print(f"{row['depth']:5.2f} {row['r']:6.3f} {row['plain']:8.4f} {row['plain_pred']:8.4f} {100 * e_plain:+6.2f}%"
               f"   {row['adaptive']:8.4f} {row['virtual_pred']:8.4f} {100 * e_virt:+6.2f}%"
-              f"   {v_norm:12.3f} {p_norm:7.3f}{mark}")
+              f"   {v_norm:12.3f} {p_norm:7.3f}   {100 * row['pixel_spread'][0]:+6.2f}%..{100 * row['pixel_spread'][1]:+6.2f}%"
+              f"{mark}")
     print(f"\nlargest deviation from the virtual source up to d_cmax: {100 * worst:.2f} % (target < 5 %)")
     print("B(r-d_off)^2 is flat (1.000) where the light falls off as the virtual source 2 m behind; "
           "B r^2 is flat for the plain flash (1/r^2, baseline)")
