@@ -186,10 +186,10 @@ def main(argv=None) -> int:
             sub["adaptive"] * (sub["r"] - p.d_off) ** 2 / sub["cos"])
         p_norm = row["plain"] * row["r"] ** 2 / row["cos"] / (sub["plain"] * sub["r"] ** 2 / sub["cos"])
         mark = "" if row["r"] <= d_cmax else "  (beyond d_cmax: full power, 1/r^2)"
+        lo, hi = row["pixel_spread"]
         print(f"{row['depth']:5.2f} {row['r']:6.3f} {row['plain']:8.4f} {row['plain_pred']:8.4f} {100 * e_plain:+6.2f}%"
               f"   {row['adaptive']:8.4f} {row['virtual_pred']:8.4f} {100 * e_virt:+6.2f}%"
-              f"   {v_norm:12.3f} {p_norm:7.3f}   {100 * row['pixel_spread'][0]:+6.2f}%..{100 * row['pixel_spread'][1]:+6.2f}%"
-              f"{mark}")
+              f"   {v_norm:12.3f} {p_norm:7.3f}   {100 * lo:+6.2f}%..{100 * hi:+6.2f}%{mark}")
     print(f"\nlargest deviation from the virtual source up to d_cmax: {100 * worst:.2f} % (target < 5 %)")
     print("B(r-d_off)^2 is flat (1.000) where the light falls off as the virtual source 2 m behind; "
           "B r^2 is flat for the plain flash (1/r^2, baseline)")
