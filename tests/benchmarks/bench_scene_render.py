@@ -6,7 +6,8 @@ Prints wall and CPU seconds (the machine is shared, so CPU time is the
 steadier figure) for a 9×9-view 128² light field of every named scene
 (target: a few seconds) and for the thesis's Fig. 6.12a size, 16×16 views of
 384×192 (target: well under a minute). The same-run baseline renders with the
-primitives' numpy ``intersect`` methods instead of the compiled caster.
+primitives' numpy ``intersect`` methods and the numpy ``shade`` instead of
+the compiled kernels.
 """
 
 import importlib
@@ -30,7 +31,8 @@ def timed(fn):
 
 @contextmanager
 def numpy_caster():
-    """Swap in nearest/any-hit tests built from each primitive's numpy ``intersect``."""
+    """Swap in nearest/any-hit tests built from each primitive's numpy ``intersect`` (and, via
+    ``render(..., numpy=True)``, the numpy ``lights.shade``): the uncompiled definitions."""
     nearest, occluded = render_module.intersect, render_module._occluded
 
     def intersect(scene, origins, dirs):
@@ -53,8 +55,10 @@ def numpy_caster():
         render_module.intersect, render_module._occluded = nearest, occluded
 
 
-def render(name, grid, res, supersample=1):
+def render(name, grid, res, supersample=1, numpy=False):
     sc = scenes.get(name)
+    if numpy:
+        object.__setattr__(sc, "_lights", None)  # the numpy shading path
     b, f, zf = default_setup(sc, res)
     return render_lightfield(sc, grid=grid, baseline=b, focal_length_px=f, resolution=res, focus_distance=zf,
                              supersample=supersample)
@@ -70,8 +74,8 @@ def main(quick=False):
             print(f"{name:<11} {'9x9':>6} {'128x128':>8} {ss:>2} {wall:7.2f} {cpu:6.2f}  [{lo:+.3f}, {hi:+.3f}]"
                   f"  depth {np.nanmin(lf.depth):.2f}-{np.nanmax(lf.depth):.2f} m")
     with numpy_caster():
-        _, wall, cpu = timed(lambda: render("specular", (9, 9), (128, 128)))
-    print(f"baseline: specular 9x9 128x128 with the numpy caster: wall {wall:.2f} s, cpu {cpu:.2f} s "
+        _, wall, cpu = timed(lambda: render("specular", (9, 9), (128, 128), numpy=True))
+    print(f"baseline: specular 9x9 128x128 with the numpy caster and shader: wall {wall:.2f} s, cpu {cpu:.2f} s "
           "(target for the figures above: a few seconds)")
     if not quick:
         for name in ("lambertian", "specular"):
