@@ -69,11 +69,6 @@ class Scene:
         compiled = lights is not None and not (self.shadows and self._others)
         object.__setattr__(self, "_lights", lights if compiled else None)
 
-    def with_lights(self, lights, *, ambient=None) -> "Scene":
-        """The same geometry under other ``lights`` (and ``ambient``, if given)."""
-        return Scene(self.objects, tuple(lights), self.ambient if ambient is None else ambient,
-                     self.background, self.shadows, self.name, dict(self.hints))
-
 
 @dataclass
 class RenderResult:
