@@ -338,7 +338,7 @@ def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: fl
     out_shape : (H, W), optional
         Mask size; defaults to the flash's resolution (1024 x 768 → (768, 1024)).
     d_sub : float, optional
-        Subject distance (m); default the median distance in the flash view.
+        Subject distance (m); default the median depth in the flash view.
     filter_params, diffusion_params : dict, optional
         Keyword arguments of :func:`stages.acquire.tof_filter.filter_tof` and
         :func:`shallow_edge_diffusion` (``{"max_shift": 0}`` leaves the edges in place).
