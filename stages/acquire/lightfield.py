@@ -114,10 +114,11 @@ def _length(value, what, source):
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
     m = re.fullmatch(r"\s*([-+0-9.eE]+)\s*([a-zµ]+)\s*", str(value))
-    if not m or m.group(2) not in _UNITS:
+    try:
+        return float(m.group(1)) * _UNITS[m.group(2)]
+    except (AttributeError, KeyError, ValueError):
         raise LightFieldFileError(f"{source}: {what}={value!r} must be a number of metres or '<number> <unit>' "
-                                  f"with unit one of {sorted(_UNITS)}")
-    return float(m.group(1)) * _UNITS[m.group(2)]
+                                  f"with unit one of {sorted(_UNITS)}") from None
 
 
 def _natural_key(path: Path):

@@ -141,7 +141,7 @@ def test_folder_order_units_and_depth_range(tmp_path, rendered):
 
 @pytest.mark.parametrize("change, match", [
     ({"grid": [2, 2]}, r"6 view files found.*2×2 = 4"),
-    ({"baseline": "3 furlongs"}, "baseline"),
+    ({"baseline": "3 furlongs"}, "baseline"), ({"baseline": "1.2.3 mm"}, "baseline"),
     ({"colour": "red"}, "unknown keys"),
     ({"order": "zigzag"}, "order"),
     ({"disparity_range": None}, "disparity_range"),
