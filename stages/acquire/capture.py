@@ -36,7 +36,49 @@ _NOT_RECORDED = ("capture_id", "host", "port", "timeout", "retries", "backoff", 
 
 @dataclass(frozen=True)
 class Params:
-    """Parameters of ``acquire`` (schema: ``data_schema/params/acquire.schema.json``; SI units)."""
+    """Parameters of ``acquire`` (schema: ``data_schema/params/acquire.schema.json``; SI units).
+
+    Parameters
+    ----------
+    device : {"simulated", "modbus"}
+        ``simulated`` starts a :class:`~stages.acquire.devices.simulator.DeviceSimulator`
+        (seeded with ``seed``, serving ``scene``) on a free port for this capture;
+        ``modbus`` connects to the rig at ``host``:``port``.
+    capture_id : str
+        Keys the node; ``"auto"`` is resolved by the engine (see :func:`simulated_capture_id`).
+    mode : {"single-shot", "multi-shot"}
+        Sect. 7.4 (ToF depth only) or Sect. 7.5 (plus exposure series and pilot pair).
+    grid : (nv, nu)
+        Light-field camera positions, x = (u - uc) baseline, y = -(v - vc) baseline.
+    baseline, focus_distance : float
+        Metres; the lens shift puts ``focus_distance`` at zero disparity.
+    resolution : (h, w); focal_length_px : float
+        Colour camera pixels.
+    exposure : float
+        Colour exposure time, s (scales the ambient light only; the flash burst is shorter).
+    format : {"png16", "dng"}
+        Colour frame files.
+    flash : {"adaptive", "plain", "off"}
+        The Eq. 7.9-7.10 mask, a uniform mask I_sub / 255, or no flash.
+    d_off, d_sub : float
+        Virtual source position (m, <= 0: behind the flash) and subject distance (m), Eq. 7.9.
+    I_sub : float
+        Flash intensity at the subject, LCD units 0-255.
+    max_power : float
+        Lamp output, fraction of full power.
+    tof_exposure, modulation_frequency : float
+        ToF integration time (s) and f_mod (Hz).
+    median_threshold : float
+        tau_m (amplitude units), Sect. 7.4.1.
+    exposure_series : tuple of float
+        Multi-shot: exposure factors of the no-flash series for the camera response.
+    depth_range : (near, far)
+        Expected scene depth (m), for the ``disparity_range`` attr.
+    timeout, retries, backoff : float, int, float
+        Modbus link policy (s, attempts after the first, s before the first retry, doubling).
+    capture_timeout : float
+        Longest wait for one ToF or colour frame, s.
+    """
 
     device: str = "simulated"
     host: str = "127.0.0.1"
