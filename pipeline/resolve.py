@@ -63,7 +63,8 @@ def resolve_keys(wf, store, *, capture_ids: dict | None = None, fresh_captures: 
                 raise UserError(f"stages.{sid}: hardware stage {spec.stage.name!r} has no capture_id "
                                 f"parameter (a bug in the stage)")
             if params["capture_id"] == "auto":
-                cid = capture_ids.get(sid) or (new_capture_id() if fresh_captures else "auto")
+                cid = spec.stage.capture_id(obj) if spec.stage.capture_id is not None else None
+                cid = cid or capture_ids.get(sid) or (new_capture_id() if fresh_captures else "auto")
                 params = dict(params, capture_id=cid)
                 try:
                     obj = spec.stage.params(**params)

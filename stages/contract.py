@@ -183,6 +183,11 @@ class Stage:
         True for a stage that triggers hardware: the engine keys it by its
         ``capture_id`` parameter, resolving ``"auto"`` to a fresh id for a
         new capture and reusing the id of an unfinished run when resuming.
+    capture_id : callable, optional
+        ``capture_id(params) -> str | None`` for a hardware stage: a
+        deterministic id when the capture is reproducible (a seeded
+        simulator), so that runs agree on it; ``None`` when every new capture
+        needs a fresh id.
     description : str
         One line for ``holoflow show`` and ``--help``.
     """
@@ -195,6 +200,7 @@ class Stage:
     inputs: tuple[Input, ...] = ()
     sources: Callable[[Any], list] | None = None
     hardware: bool = False
+    capture_id: Callable[[Any], str | None] | None = None
     description: str = ""
 
     def __post_init__(self):

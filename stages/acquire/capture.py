@@ -188,7 +188,7 @@ def simulated_capture_id(params: Params) -> str:
     Two runs against the simulator with the same parameters record the same
     capture, so they may share the id (and node keys); the engine should use
     this instead of a fresh id when ``device == "simulated"`` and
-    ``capture_id == "auto"``.
+    ``capture_id == "auto"`` (it does, through ``STAGE.capture_id``).
     """
     recorded = {k: v for k, v in dataclasses.asdict(params).items() if k not in _NOT_RECORDED}
     text = json.dumps(recorded, sort_keys=True, default=list, separators=(",", ":"))
@@ -257,6 +257,12 @@ def _kernel(tile, inputs, params: Params) -> dict:
     return capture(params, calibration=calib)
 
 
+def _reproducible_capture_id(params: Params) -> str | None:
+    """The engine's hook: simulated captures are reproducible, hardware ones are not."""
+    return simulated_capture_id(params) if params.device == "simulated" else None
+
+
 STAGE = Stage(name="acquire", version="1", params=Params, plan=_plan, kernel=_kernel,
               inputs=(Input("calibration", optional=True),), hardware=True,
+              capture_id=_reproducible_capture_id,
               description="ToF + adaptive flash + colour light field over Modbus (thesis ch. 7)")

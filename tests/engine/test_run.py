@@ -114,6 +114,15 @@ def test_hardware_capture_ids(workdir, write_workflow):
     assert pipeline.run(workdir / "fixed.yaml")["cam"].key == fixed["cam"].key
 
 
+def test_reproducible_capture_gets_its_stage_id(workdir, write_workflow):
+    # A seeded simulator: "auto" resolves through STAGE.capture_id, so runs agree on the key.
+    wf = write_workflow({"cam": {"uses": toy("capture"), "params": {"simulated": True}}})
+    first = pipeline.run(wf)
+    assert first.record["capture_ids"]["cam"] == "sim-fixed"
+    second = pipeline.run(wf)
+    assert second["cam"].key == first["cam"].key and second.computed_tiles == {"cam": 0}
+
+
 def test_sync_executor_gives_the_same_arrays(workdir, write_workflow):
     threaded = pipeline.run(write_workflow(two_stage()), store="s1")
     sync = pipeline.run(workdir / "wf.yaml", store="s2", executor="sync")

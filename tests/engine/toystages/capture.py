@@ -14,6 +14,7 @@ PARAMS_SCHEMA = "capture.schema.json"
 class Params:
     capture_id: str = "auto"
     fail: bool = False
+    simulated: bool = False
 
 
 def plan(inputs, p):
@@ -28,4 +29,10 @@ def kernel(tile, inputs, p):
     return {"frame": np.random.default_rng(seed).random((4, 4)).astype("float32")}
 
 
-STAGE = Stage(name="toy_capture", version="1", params=Params, plan=plan, kernel=kernel, hardware=True)
+def reproducible_id(p):
+    """A simulated capture is reproducible: its id derives from its configuration."""
+    return "sim-fixed" if p.simulated else None
+
+
+STAGE = Stage(name="toy_capture", version="1", params=Params, plan=plan, kernel=kernel, hardware=True,
+              capture_id=reproducible_id)
