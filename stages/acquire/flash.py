@@ -288,26 +288,36 @@ def compensation_mask(flash_depth, K, *, d_off, d_sub, i_sub, i_max=255.0, dist=
     z |(x/z, y/z, 1)|. Pixels without depth get I_sub / I_max (a plain flash
     set for the subject). Returns (mask float32 (H, W), distance (H, W)).
     """
-    z = np.asarray(flash_depth, np.float32)
-    d = z * ray_lengths(K, dist, z.shape)
-    _check_virtual_source(d_off, d_sub, i_sub)
-    mask = np.empty(z.shape, np.float32)
-    _mask(d, mask, np.float32(d_off), np.float32(i_sub * (d_sub - d_off) ** 2 / d_sub**2 / i_max),
-          np.float32(min(i_sub / i_max, 1.0)))
+    mask, d, _ = _compensation(flash_depth, K, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max, dist=dist)
     return mask, d
 
 
+def _compensation(flash_depth, K, *, d_off, d_sub, i_sub, i_max, dist):
+    """:func:`compensation_mask` in one pass, also returning the largest finite distance."""
+    _check_virtual_source(d_off, d_sub, i_sub)
+    z = np.ascontiguousarray(flash_depth, np.float32)
+    mask = np.empty(z.shape, np.float32)
+    d = np.empty(z.shape, np.float32)
+    far = _mask(z, ray_lengths(K, dist, z.shape), mask, d, np.float32(d_off),
+                np.float32(i_sub * (d_sub - d_off) ** 2 / d_sub**2 / i_max), np.float32(min(i_sub / i_max, 1.0)))
+    return mask, d, float(far)
+
+
 @numba.njit(cache=True, nogil=True)
-def _mask(d, out, d_off, scale, fallback):
-    # min(f_c(d), I_max) / I_max of Eq. 7.9-7.10, one pass (same formula as depth_compensation)
-    for i in range(d.shape[0]):
-        for j in range(d.shape[1]):
-            v = d[i, j]
+def _mask(z, lengths, out, dist, d_off, scale, fallback):
+    # min(f_c(d), I_max) / I_max of Eq. 7.9-7.10 (the formula of depth_compensation), d = z |ray|
+    far = -np.inf
+    for i in range(z.shape[0]):
+        for j in range(z.shape[1]):
+            v = z[i, j] * lengths[i, j]
+            dist[i, j] = v
             if np.isfinite(v):
+                far = max(far, v)
                 q = v / (v - d_off)
                 out[i, j] = min(scale * q * q, 1.0)
             else:
                 out[i, j] = fallback
+    return far
 
 
 @dataclass
@@ -373,9 +383,11 @@ def single_shot_mask(tof_depth, tof_amplitude, calib, *, d_off: float, i_sub: fl
     if d_sub is None:
         fin = z[np.isfinite(z)]
         d_sub = float(np.median(fin)) if fin.size else 1.0
-    mask, dist = compensation_mask(z, K, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max,
-                                   dist=calib["flash"].dist)
-    d_cmax = check_compensation_range(dist, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
+    mask, dist, far = _compensation(z, K, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max,
+                                    dist=calib["flash"].dist)
+    d_cmax = max_compensation_depth(d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
+    if far > d_cmax:
+        check_compensation_range(dist, d_off=d_off, d_sub=d_sub, i_sub=i_sub, i_max=i_max)
     if color is not None:
         mask = color_filter(mask, color)
     if image is not None:
