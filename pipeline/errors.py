@@ -41,4 +41,5 @@ class CorruptChunkError(StoreError):
 
 
 class StageError(UserError, ValueError):
-    """A stage rejected its parameters or inputs (a ``ValueError`` raised by the stage)."""
+    """A stage rejected its parameters or inputs (a ``ValueError``), or an external fault
+    (``stages.contract.ExternalFault``: a device that stopped answering) ended a tile."""

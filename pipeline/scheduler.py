@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stages.contract import ExternalFault
+
 from .errors import StageError, UserError
 from .events import EventLog
 from .store import Node, tile_name
@@ -86,7 +88,7 @@ def run_tile(job: NodeJob, name: str, *_deps):
         result = stage.kernel(tile, inputs, params)
     except UserError:
         raise
-    except ValueError as exc:
+    except (ValueError, ExternalFault) as exc:
         raise StageError(f"stages.{job.label}: tile {name}: {exc}") from exc
     t2 = time.perf_counter()
     for array, spec in job.plan.arrays.items():

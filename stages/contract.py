@@ -41,6 +41,15 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+class ExternalFault(RuntimeError):
+    """A failure outside the code and the user's data: a device that stopped answering.
+
+    A kernel raises it (or a subclass) after its own retries are spent. The
+    engine reports it in one line, stores nothing for the tile, and the next
+    run tries again.
+    """
+
+
 #: How an array is stored; the engine picks the codec from it.
 ARRAY_KINDS = ("wavefield", "image", "depth", "data")
 

@@ -144,7 +144,27 @@ def test_rig_not_running_is_a_device_error():
         _capture(**SMALL, device="modbus", port=port, retries=1, timeout=0.2, backoff=0.0)
 
 
+def test_cli_reports_a_rig_that_is_not_running_in_one_line(tmp_path):
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    wf = tmp_path / "wf.yaml"
+    wf.write_text(json.dumps({"schema_version": 1, "store": str(tmp_path / "store"), "stages": {"cap": {
+        "uses": "acquire.capture", "params": {"device": "modbus", "port": port, "retries": 1, "timeout": 0.2,
+                                              "backoff": 0.0, "resolution": [16, 16], "focal_length_px": 14.0}}}}))
+    done = subprocess.run([sys.executable, "-m", "pipeline.cli", "run", str(wf), "--no-progress"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=60)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "connection refused" in lines[0] and "Traceback" not in done.stderr
+
+
 def test_engine_stores_no_partial_capture_and_the_next_run_captures_afresh(tmp_path):
+    from pipeline.errors import StageError
     from pipeline.runner import run
 
     store = tmp_path / "store"
@@ -154,7 +174,7 @@ def test_engine_stores_no_partial_capture_and_the_next_run_captures_afresh(tmp_p
             "resolution": [16, 16], "focal_length_px": 14.0}}}}
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            with pytest.raises(DeviceError, match="connection dropped"):
+            with pytest.raises(StageError, match="connection dropped"):
                 run(wf, progress=False)
             assert not list(store.glob("nodes/acquire/*/*.zarr/_SEALED"))
             assert not list(store.glob("nodes/acquire/*/*.zarr/_tiles/*"))

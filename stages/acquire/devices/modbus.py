@@ -18,6 +18,8 @@ from typing import Callable, TypeVar
 
 import numpy as np
 
+from stages.contract import ExternalFault
+
 from .registers import MAX_READ_COUNT, MAX_WRITE_COUNT
 
 T = TypeVar("T")
@@ -31,7 +33,7 @@ _EXCEPTION_NAMES = {1: "illegal function", 2: "illegal data address", 3: "illega
                     11: "gateway target failed to respond"}
 
 
-class DeviceError(RuntimeError):
+class DeviceError(ExternalFault):
     """A device operation that failed after every configured attempt."""
 
 
