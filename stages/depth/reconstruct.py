@@ -147,19 +147,15 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
             # Only the planes that matter are re-evaluated with the claimed rays removed: those of
             # unsettled points and those the read-out of unclaimed rays of the tile consults.
             need = ~settled if passes == 2 else np.ones_like(settled)
-            for v in range(nv if passes == 2 else 0):
-                for u in range(nu):
-                    needed_points(need, g[0], g[2], ds, v - vc, u - uc, h, w, claims[v, u], g[0], g[2],
-                                  t0, s0, t1 - t0, s1 - s0)
+            if passes == 2:
+                needed_points(need, g[0], g[2], ds, vc, uc, h, w, claims, g[0], g[2], t0, s0, t1 - t0, s1 - s0)
             base = cost
             cost = np.empty_like(base)
             run(ds, True, base, cost, var, need)
             del base
     del grey, var
     out = np.empty((nv, nu, t1 - t0, s1 - s0), np.float32)
-    for v in range(nv):
-        for u in range(nu):
-            readout(cost, g[0], g[2], ds, v - vc, u - uc, h, w, claims[v, u], g[0], g[2], t0, s0, out[v, u])
+    readout(cost, g[0], g[2], ds, vc, uc, h, w, claims, g[0], g[2], t0, s0, out)
     return out
 
 

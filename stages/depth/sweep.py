@@ -108,21 +108,20 @@ def parabola_offset(cm, c0, cp):
 
 
 @njit(parallel=True, cache=True)
-def readout(cost, k_t0, k_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, out):
-    """Disparity of every ray of one view from a centre-grid cost volume and the claims.
+def readout(cost, k_t0, k_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0, out):
+    """Disparity of every ray of every view from a centre-grid cost volume and the claims.
 
     Parameters
     ----------
     cost : float32 (steps, hk, wk)
         Criterion on centre-view rows k_t0.., columns k_s0.., for disparities ``ds``
         (descending, equally spaced).
-    dv, du : float
-        The view's offset (v − vc, u − uc) from the grid centre.
-    claims : float32 (hc, wc)
-        The view's claim map (rows c_t0.., columns c_s0..); a claimed ray takes
-        its claim.
-    out : float32 (nt, ns)
-        Rays at rows t0.., columns s0.. of the view.
+    vc, uc : float
+        Centre of the camera grid.
+    claims : float32 (nv, nu, hc, wc)
+        Claim maps (rows c_t0.., columns c_s0..); a claimed ray takes its claim.
+    out : float32 (nv, nu, nt, ns)
+        Rays at rows t0.., columns s0.. of every view.
 
     Notes
     -----
@@ -134,15 +133,20 @@ def readout(cost, k_t0, k_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, out)
     steps = ds.shape[0]
     hk, wk = cost.shape[1], cost.shape[2]
     step = (ds[0] - ds[steps - 1]) / max(steps - 1, 1)
-    nt, ns = out.shape
-    for a in prange(nt):
+    nv, nu, nt, ns = out.shape
+    for job in prange(nv * nu * nt):
+        v = job // (nu * nt)
+        u = (job // nt) % nu
+        a = job % nt
+        dv = v - vc
+        du = u - uc
         vals = np.empty(steps)
         t = t0 + a
         for b in range(ns):
             s = s0 + b
-            cl = claims[t - c_t0, s - c_s0]
+            cl = claims[v, u, t - c_t0, s - c_s0]
             if cl > -np.inf:
-                out[a, b] = cl
+                out[v, u, a, b] = cl
                 continue
             best = np.inf
             kb = 0
@@ -164,7 +168,7 @@ def readout(cost, k_t0, k_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, out)
             off = 0.0
             if 0 < kb < steps - 1:
                 off = parabola_offset(vals[kb - 1], vals[kb], vals[kb + 1])
-            out[a, b] = ds[kb] - off * step
+            out[v, u, a, b] = ds[kb] - off * step
 
 
 @njit(parallel=True, cache=True)
@@ -259,26 +263,37 @@ def sweep_unmasked(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1,
                 out[k, a, b] = ((1.0 - gain) * e0 + gain * inv_lam1 * e1) / n
 
 
-@njit(parallel=True, cache=True)
-def needed_points(need, g_t0, g_s0, ds, dv, du, h, w, claims, c_t0, c_s0, t0, s0, nt, ns):
+@njit(cache=True)
+def needed_points(need, g_t0, g_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0, nt, ns):
     """Mark (in ``need``, centre rows g_t0.., columns g_s0..) the planes :func:`readout` reads.
 
-    For every unclaimed ray of a view (offset dv, du from the grid centre) in
-    rows t0..t0+nt, columns s0..s0+ns, the centre points q = r + d·(dv, du)
-    and their bilinear neighbours, for every d.
+    For every unclaimed ray of every view (v, u) in rows t0..t0+nt, columns
+    s0..s0+ns, the centre points q = r + d·(v − vc, u − uc) and their bilinear
+    neighbours, for every d.
     """
     hn, wn = need.shape
-    for a in prange(nt):
+    nv, nu = claims.shape[0], claims.shape[1]
+    for job in range(nv * nu * nt):
+        v = job // (nu * nt)
+        u = (job // nt) % nu
+        a = job % nt
+        dv = v - vc
+        du = u - uc
         t = t0 + a
         for b in range(ns):
             s = s0 + b
-            if claims[t - c_t0, s - c_s0] > -np.inf:
+            if claims[v, u, t - c_t0, s - c_s0] > -np.inf:
                 continue
-            for k in range(ds.shape[0]):
-                qt = min(max(t + ds[k] * dv, 0.0), h - 1.0) - g_t0
-                qs = min(max(s + ds[k] * du, 0.0), w - 1.0) - g_s0
+            # The planes read lie on a segment; samples <= 1 px apart with a 3x3 footprint cover
+            # every bilinear neighbour of every shear on it.
+            span = (ds[0] - ds[ds.shape[0] - 1]) * max(abs(dv), abs(du))
+            count = min(int(math.ceil(span)) + 2, ds.shape[0])
+            for k in range(count):
+                dk = ds[0] + (ds[ds.shape[0] - 1] - ds[0]) * k / (count - 1)
+                qt = min(max(t + dk * dv, 0.0), h - 1.0) - g_t0
+                qs = min(max(s + dk * du, 0.0), w - 1.0) - g_s0
                 i0 = int(math.floor(qt))
                 j0 = int(math.floor(qs))
-                for i in range(max(i0, 0), min(i0 + 2, hn)):
-                    for j in range(max(j0, 0), min(j0 + 2, wn)):
+                for i in range(max(i0, 0), min(i0 + 3, hn)):
+                    for j in range(max(j0, 0), min(j0 + 3, wn)):
                         need[i, j] = True
