@@ -91,6 +91,7 @@ class Layout:
     encoding: str | None = None
     disparity_files: dict = field(default_factory=dict)
     meta_files: list = field(default_factory=list)
+    resolution: tuple | None = None
 
     @property
     def files(self) -> list:
@@ -135,6 +136,8 @@ def _disparity_range_from(cam, disparity_range, depth_range, source):
     else:
         raise LightFieldFileError(f"{source}: give disparity_range [min, max] (px per view step) or "
                                   "depth_range [near, far] (metres)")
+    if not lo <= hi:
+        raise LightFieldFileError(f"{source}: disparity range [{lo}, {hi}] must have min <= max")
     return lo, hi
 
 
@@ -172,9 +175,7 @@ def hci_layout(path) -> Layout:
         disp = {(nv // 2) * nu + nu // 2: path / "gt_disp_lowres.pfm"}
     else:
         disp = {}
-    layout = Layout("hci", views, (nv, nu), camera, drange, "srgb", disp, [cfg_path])
-    layout.camera["resolution"] = (h, w)
-    return layout
+    return Layout("hci", views, (nv, nu), camera, drange, "srgb", disp, [cfg_path], (h, w))
 
 
 def folder_layout(path, format="auto") -> Layout:
@@ -192,17 +193,19 @@ def folder_layout(path, format="auto") -> Layout:
         raise LightFieldFileError(f"{sidecar}: not valid YAML ({exc})") from None
     known = {"grid", "order", "files", "baseline", "focal_length_px", "focus_distance", "disparity_range",
              "depth_range", "encoding"}
-    if not isinstance(spec, dict) or set(spec) - known:
-        raise LightFieldFileError(f"{sidecar}: unknown keys {sorted(set(spec) - known) if isinstance(spec, dict) else spec!r}; "
-                                  f"allowed: {sorted(known)}")
+    if not isinstance(spec, dict):
+        raise LightFieldFileError(f"{sidecar}: holds {spec!r}; expected a mapping with keys {sorted(known)}")
+    if set(spec) - known:
+        raise LightFieldFileError(f"{sidecar}: unknown keys {sorted(set(spec) - known)}; allowed: {sorted(known)}")
     for key in ("grid", "baseline", "focal_length_px", "focus_distance"):
         if key not in spec:
             raise LightFieldFileError(f"{sidecar}: missing required key {key!r}")
     try:
         nv, nu = (int(n) for n in spec["grid"])
-        assert nv >= 1 and nu >= 1
-    except (TypeError, ValueError, AssertionError):
-        raise LightFieldFileError(f"{sidecar}: grid={spec['grid']!r} must be [rows, columns] >= 1") from None
+    except (TypeError, ValueError):
+        nv = nu = 0
+    if nv < 1 or nu < 1:
+        raise LightFieldFileError(f"{sidecar}: grid={spec['grid']!r} must be [rows, columns] >= 1")
     order = spec.get("order", "row-major")
     if order not in ("row-major", "column-major"):
         raise LightFieldFileError(f"{sidecar}: order={order!r} must be 'row-major' or 'column-major'")
@@ -346,7 +349,7 @@ def load(lay: Layout, *, raw_args=None) -> LightField:
                                       "and no ground-truth disparity to take it from")
         drange = (float(np.nanmin(disparity)), float(np.nanmax(disparity)))
     attrs = lightfield_attrs(grid=(nv, nu), resolution=(h, w), disparity_range=drange, channels=c,
-                             format=lay.format, **{k: v for k, v in lay.camera.items() if k != "resolution"})
+                             format=lay.format, **lay.camera)
     return LightField(lf, attrs, disparity, lay.files)
 
 
@@ -361,10 +364,11 @@ def read_hci(path) -> LightField:
     PNGs are 8-bit sRGB-encoded renderings; they are decoded to linear RGB.
     """
     lay = layout(path, "hci")
-    expected = lay.camera["resolution"]
+    expected = lay.resolution
     lf = load(lay)
     if lf.lightfield.shape[2:4] != tuple(expected):
-        raise LightFieldFileError(f"{lay.views[0]}: view is {lf.lightfield.shape[2:4]}, parameters.cfg says "
+        raise LightFieldFileError(f"{lay.views[0]}: view is {'×'.join(map(str, lf.lightfield.shape[2:4]))}, "
+                                  "parameters.cfg says "
                                   f"{expected[0]}×{expected[1]} (image_resolution_y_px × image_resolution_x_px)")
     return lf
 
@@ -531,7 +535,7 @@ def _raw_args(lay: Layout, params: Params):
 def plan(inputs, params: Params) -> Plan:
     """One tile per view; reads view 0 (and any ground truth) for the shape and disparity range."""
     lay = _stage_layout(params)
-    h, w, c = read_view(lay, 0, raw_args=_raw_args(lay, params), expected=lay.camera.get("resolution")).shape
+    h, w, c = read_view(lay, 0, raw_args=_raw_args(lay, params), expected=lay.resolution).shape
     (nv, nu) = lay.grid
     drange = lay.disparity_range
     if drange is None:
@@ -539,9 +543,8 @@ def plan(inputs, params: Params) -> Plan:
         if not maps:
             raise LightFieldFileError(f"{lay.meta_files[0]}: no disparity range and no ground-truth disparity")
         drange = (float(min(np.nanmin(m) for m in maps)), float(max(np.nanmax(m) for m in maps)))
-    camera = {k: v for k, v in lay.camera.items() if k != "resolution"}
     attrs = lightfield_attrs(grid=(nv, nu), resolution=(h, w), disparity_range=drange, channels=c,
-                             format=lay.format, source=str(Path(params.path).resolve()), **camera)
+                             format=lay.format, source=str(Path(params.path).resolve()), **lay.camera)
     arrays = {"lightfield": ArraySpec((nv, nu, h, w, c), "float32", (1, 1, h, w, c), kind="image",
                                       tile_axes=(0, 1), attrs={"axes": ["v", "u", "t", "s", "c"]})}
     if lay.disparity_files:

@@ -67,6 +67,11 @@ def test_hci_bad_input(tmp_path, rendered):
     with pytest.raises(LightFieldFileError, match="parameters.cfg"):
         read_hci(tmp_path)
     good = write_hci(tmp_path / "lf", rendered.lightfield, rendered.attrs)
+    cfg = (good / "parameters.cfg").read_text()
+    (good / "parameters.cfg").write_text(cfg.replace("image_resolution_x_px = 32", "image_resolution_x_px = 31"))
+    with pytest.raises(LightFieldFileError, match=r"input_Cam000.png: view is 32×32.*parameters.cfg says 32×31"):
+        read_hci(good)
+    (good / "parameters.cfg").write_text(cfg)
     # A view of the wrong size, named with what was expected.
     write_image(good / "input_Cam007.png", np.zeros((30, 32, 3), np.uint8))
     with pytest.raises(LightFieldFileError, match=r"input_Cam007.png.*30×32.*expected 32×32"):
@@ -146,7 +151,8 @@ def test_folder_order_units_and_depth_range(tmp_path, rendered):
     ({"order": "zigzag"}, "order"),
     ({"disparity_range": None}, "disparity_range"),
     ({"focus_distance": -1.0}, "focus_distance"),
-    ({"focal_length_px": "500 px"}, "focal_length_px"),
+    ({"focal_length_px": "500 px"}, "focal_length_px"), ({"grid": [0, 3]}, "grid"),
+    ({"disparity_range": [2, -1]}, "min <= max"),
     ({"files": ["a.exr", "b.exr", "c.exr", "d.exr", "e.exr", "nothere.exr"]}, "nothere.exr"),
 ])
 def test_folder_bad_sidecar(tmp_path, rendered, change, match):
