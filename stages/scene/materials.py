@@ -9,6 +9,7 @@ like any point-sampled signal; anti-aliasing comes from rendering with
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numba
@@ -96,10 +97,13 @@ def _hash01(ix: np.ndarray, iy: np.ndarray, seed: int) -> np.ndarray:
 PERIOD = 128
 
 
+@functools.lru_cache(maxsize=64)
 def lattice(seed: int, octave: int, channels: int) -> np.ndarray:
-    """Hashed lattice values, shape (channels, PERIOD, PERIOD), float64 in [0, 1)."""
+    """Hashed lattice values, shape (channels, PERIOD, PERIOD), float64 in [0, 1) (read-only, cached)."""
     iy, ix = np.mgrid[0:PERIOD, 0:PERIOD]
-    return np.stack([_hash01(ix, iy, (seed * 7 + c) * 131 + octave) for c in range(channels)])
+    table = np.stack([_hash01(ix, iy, (seed * 7 + c) * 131 + octave) for c in range(channels)])
+    table.setflags(write=False)
+    return table
 
 
 @numba.jit(nopython=True, nogil=True, cache=True)
