@@ -1,6 +1,13 @@
 """One synthetic-scene model and a ray caster giving images and exact depth for any pinhole camera.
 
 Used by the synthetic light-field source, the device simulator and the CGH scenes alike.
+
+Modules: :mod:`~stages.scene.geometry` (Plane, Sphere, Mesh), :mod:`~stages.scene.materials`
+(textures, Material), :mod:`~stages.scene.lights`, :mod:`~stages.scene.camera`,
+``stages.scene.render`` (Scene, ``intersect``, ``trace``, ``render``; the package name
+``render`` is the function), :mod:`~stages.scene.raycast` (compiled kernels),
+:mod:`~stages.scene.lightfield` (camera grid, ``render_lightfield``) and
+:mod:`~stages.scene.scenes` (named scenes).
 """
 
 from stages.scene.camera import PinholeCamera
