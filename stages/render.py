@@ -158,7 +158,10 @@ def render_image(node, arr, is_real, cam, params):
     pp = (cam.principal_point[0] * ss + (ss - 1) / 2, cam.principal_point[1] * ss + (ss - 1) / 2)
     f_px = cam.focal_length_px * ss
     alpha, beta = pixel_direction_cosines(res, f_px, pp)
-    solid = float(attrs.get("source_solid_angle", 1.0 / cam.focal_length_px ** 2))
+    # Solid angle (in direction-cosine area) per source at each pixel: the light field's rays are
+    # uniform in tan(theta), so their density in (alpha, beta) grows as 1/cos^3 off axis.
+    cos3 = (1 - alpha ** 2 - beta ** 2) ** 1.5
+    solid = float(attrs.get("source_solid_angle", 1.0 / cam.focal_length_px ** 2)) * cos3
     sin_max = max_pixel_sine(res, f_px, pp)
     n = int(np.ceil(cam.aperture / pitch))
     n += n % 2

@@ -10,6 +10,16 @@ Corresponding rays of one scene point get identical phases (Sect. 6.3.2 "Speckle
 elimination"): the phase is a hash of the point's cell in centre-view coordinates,
 (round(t + d (v - vc)), round(s + d (u - uc)), round(d / PHASE_CELL_DISPARITY)), which is
 the same for every view that sees the point; other points get independent uniform phases.
+
+With ``snap`` (the default) the source also moves to its cell's representative point: the
+centre-view ray through pixel (t_c, s_c) at the cell's disparity. Identical phases alone do
+not make corresponding sources coherent: rays of different views hit the surface up to half a
+pixel apart, and at a novel camera between the tiles that offset tilts the partial waves
+against each other (k (b/2) (0.5 / f_px) ~ 3 rad across half a tile for lambda = b / (2 f_px)),
+so the image of each tile's quarter of the aperture has twice the spot size and speckles
+(measured: contrast 0.3-0.6 instead of 0.03 on a flat patch at non-integer disparity). Snapping
+costs at most half a pixel of lateral position in the views (a sub-pixel shift of a view whose
+disparity is fractional) and 1/8 px of parallax per view step.
 """
 
 from __future__ import annotations
@@ -18,9 +28,9 @@ import numpy as np
 
 from stages.holo.tiles import view_directions
 
-#: Disparity quantum (pixels per view step) of the phase cell; one pixel keeps corresponding
-#: rays of points whose disparity is known to better than +-0.5 px in one cell.
-PHASE_CELL_DISPARITY = 1.0
+#: Disparity quantum (pixels per view step) of a correspondence cell. Snapping a source to its
+#: cell's disparity moves it by at most 1/8 px of parallax per view step.
+PHASE_CELL_DISPARITY = 0.25
 
 _MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)
 
@@ -48,13 +58,24 @@ def centre_cells(disparity, v, u, grid):
     h, w = disparity.shape
     t = np.arange(h)[:, None]
     s = np.arange(w)[None, :]
-    tc = np.rint(t + disparity * (v - (nv - 1) / 2))
-    sc = np.rint(s + disparity * (u - (nu - 1) / 2))
-    db = np.rint(disparity / PHASE_CELL_DISPARITY)
+    # floor(x + 1/2), not rint: rint rounds ties to even, which would put two rays of one view
+    # into one cell whenever d (u - uc) is a half-integer.
+    tc = np.floor(t + disparity * (v - (nv - 1) / 2) + 0.5)
+    sc = np.floor(s + disparity * (u - (nu - 1) / 2) + 0.5)
+    db = np.floor(disparity / PHASE_CELL_DISPARITY + 0.5)
     return np.stack(np.broadcast_arrays(tc, sc, db), axis=-1).astype(np.int64)
 
 
-def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0):
+def cell_points(geometry, cells):
+    """Representative 3-D points (n, 3) of cells (t_c, s_c, d_bin); NaN where the disparity is at infinity."""
+    f, b, zf = geometry.focal_length_px, geometry.baseline, geometry.focus_distance
+    h, w = geometry.resolution
+    inv = cells[:, 2] * PHASE_CELL_DISPARITY / (f * b) + 1 / zf
+    z = np.where(inv > 0, 1 / np.where(inv > 0, inv, 1), np.nan)
+    return np.stack([z * (cells[:, 1] - (w - 1) / 2) / f, -z * (cells[:, 0] - (h - 1) / 2) / f, -z], axis=-1)
+
+
+def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0, snap=True):
     """Point sources of the rays of view (v, u).
 
     Parameters
@@ -68,6 +89,8 @@ def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0):
         Disparity (px per view step) of the same rays, used for the correspondence cells.
     seed : int
         Seed of the phase hash.
+    snap : bool
+        Move each source to its cell's representative point (see the module notes).
 
     Returns
     -------
@@ -93,14 +116,12 @@ def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0):
     tx, ty = view_directions(geometry, v, u)
     xu, yv = geometry.camera(v, u)
     z = np.where(ok, depth, 1.0)
-    px = xu + z * tx
-    py = yv + z * ty
-    r0 = np.sqrt((px - xu) ** 2 + (py - yv) ** 2 + z ** 2)
-    amp = np.sqrt(np.clip(intensity, 0, None)) * r0[..., None]
-    cells = centre_cells(np.asarray(disparity, np.float64), v, u, geometry.grid)
-    return {
-        "positions": np.stack([px[ok], py[ok], -z[ok]], axis=-1),
-        "amplitudes": amp[ok],
-        "phases": cell_phase(cells[ok], seed),
-        "cells": cells[ok],
-    }
+    pos = np.stack([xu + z * tx, yv + z * ty, -z], axis=-1)[ok]
+    disparity = np.where(np.isfinite(disparity), disparity, 0.0)
+    cells = centre_cells(np.asarray(disparity, np.float64), v, u, geometry.grid)[ok]
+    if snap:
+        snapped = cell_points(geometry, cells)
+        pos = np.where(np.isfinite(snapped), snapped, pos)
+    r0 = np.linalg.norm(pos - np.array([xu, yv, 0.0]), axis=-1)
+    amp = np.sqrt(np.clip(intensity[ok], 0, None)) * r0[:, None]
+    return {"positions": pos, "amplitudes": amp, "phases": cell_phase(cells, seed), "cells": cells}

@@ -7,8 +7,10 @@ decomposition) -> intensities at the direction cosines of the pixels (Eq. 4.6, b
 Radiometry: with the intensity scaled by Omega_src p^2 / (lambda^2 sum w^2), a point source
 whose wave reaches the aperture with amplitude sqrt(I) contributes I Omega_src / Omega_px
 summed over the image, so a surface with one source per solid angle Omega_src renders at
-its ray intensity I (Omega_src is the light field's pixel solid angle 1/f_px^2, stored by the
-hologram stage; without it one source per render pixel is assumed).
+its ray intensity I. Omega_src is measured in direction-cosine area: the light field's pixel
+solid angle cos^3(theta) / f_px^2 (``source_solid_angle`` = 1/f_px^2 is stored by the hologram
+stage; without it one source per render pixel is assumed). Pixel values are averages of the
+spectrum intensity over the pixel (box of 1/f_px), not point samples.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import math
 import numba
 import numpy as np
 import scipy.fft
-from scipy.ndimage import map_coordinates
+from scipy.ndimage import convolve1d, map_coordinates
 
 from stages.holo.pointsum import _sincos
 
@@ -115,6 +117,27 @@ def sample_directions(intensity, *, pitch, wavelength, alpha, beta):
     return map_coordinates(intensity, coords, order=1, mode="constant").reshape(alpha.shape)
 
 
+def box_kernel(width):
+    """1-D box of (fractional) ``width`` samples, centred, partial end weights, sum 1."""
+    half = int(math.ceil(width / 2 - 0.5))
+    i = np.arange(-half, half + 1)
+    weights = np.clip(np.minimum(i + 0.5, width / 2) - np.maximum(i - 0.5, -width / 2), 0, None)
+    return weights / weights.sum()
+
+
+def pixel_integrate(intensity, width):
+    """Average the spectrum intensity over a pixel's footprint (``width`` bins, separable box).
+
+    Pixel values are then integrals over the pixel (Eq. 4.6's "weighted sum of the directional
+    cosines") rather than point samples, which would over-read narrow spots at pixel centres.
+    """
+    if width <= 1:
+        return intensity
+    k = box_kernel(width).astype(np.float32)
+    out = convolve1d(intensity, k, axis=0, mode="constant")
+    return convolve1d(out, k, axis=1, mode="constant")
+
+
 def form_image(field, *, pitch, wavelength, focal_length, aperture, shape, apodization, alpha, beta,
                focal_length_px, solid_angle):
     """Intensity image (h, w) float32 of an aperture field (all steps of Sect. 4.4.1)."""
@@ -122,5 +145,6 @@ def form_image(field, *, pitch, wavelength, focal_length, aperture, shape, apodi
                   aperture=aperture, shape=shape, apodization=apodization)
     size = fft_size(field.shape[0], pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px)
     inten = spectrum_intensity(g, size=size)
+    inten = pixel_integrate(inten, size * pitch / (wavelength * focal_length_px))
     img = sample_directions(inten, pitch=pitch, wavelength=wavelength, alpha=alpha, beta=beta)
     return (img * (solid_angle * pitch ** 2 / (wavelength ** 2 * max(w2, 1e-30)))).astype(np.float32)

@@ -45,7 +45,7 @@ def test_sources_lie_on_their_rays_at_the_given_depth():
     g = derive_geometry(attrs)
     rng = np.random.default_rng(0)
     depth = rng.uniform(0.8, 1.2, (16, 16))
-    src = view_sources(g, 0, 2, np.ones((16, 16, 3)), depth, np.zeros((16, 16)))
+    src = view_sources(g, 0, 2, np.ones((16, 16, 3)), depth, np.zeros((16, 16)), snap=False)
     # Project back into view (0, 2) with its sensor shift: pixel (t, s) must come out.
     xu, yv = g.camera(0, 2)
     p = src["positions"]
@@ -102,3 +102,31 @@ def test_compose_sums_sets_and_takes_mean_or_max_over_iterations():
     with pytest.raises(ValueError, match="composition"):
         compose(imgs, sets=2, iterations=3, composition="median")
     assert speckle_contrast(np.array([1.0, 3.0])) == pytest.approx(0.5)
+
+
+def test_snapped_corresponding_sources_coincide():
+    # With snap (the default) the sources of corresponding rays are one point, on the centre-view
+    # ray of their cell at the cell's disparity; rays of one view stay one per cell.
+    attrs = lf_attrs()
+    g = derive_geometry(attrs)
+    d = np.full((16, 16), 0.4)
+    z = np.full((16, 16), 1 / (0.4 / (20 * 0.01) + 1.0))
+    views = {(v, u): view_sources(g, v, u, np.ones((16, 16)), z, d) for v in range(3) for u in range(3)}
+    points = {}
+    for key, src in views.items():
+        cells = [tuple(c) for c in src["cells"]]
+        assert len(set(cells)) == len(cells)
+        for c, p in zip(cells, src["positions"]):
+            points.setdefault(c, []).append(p)
+    shared = [np.array(ps) for ps in points.values() if len(ps) > 1]
+    assert len(shared) > 100
+    assert max(np.ptp(ps, axis=0).max() for ps in shared) < 1e-12
+    # seen from its own view, a snapped source lies within half a pixel plus the parallax of the
+    # disparity quantisation (|d - d_q| <= 1/8 px per view step) of its ray's pixel
+    p = views[(0, 0)]["positions"]
+    xu, yv = g.camera(0, 0)
+    s = (p[:, 0] - xu) / -p[:, 2] * 20 + 7.5 + 20 * xu
+    t = -(p[:, 1] - yv) / -p[:, 2] * 20 + 7.5 - 20 * yv
+    tt, ss = np.meshgrid(np.arange(16), np.arange(16), indexing="ij")
+    assert np.abs(s - ss.ravel()).max() <= 0.5 + 0.125 + 1e-9
+    assert np.abs(t - tt.ravel()).max() <= 0.5 + 0.125 + 1e-9
