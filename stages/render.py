@@ -27,6 +27,7 @@ COMPOSITIONS = ("mean", "max")
 class Params:
     """Camera of the render stage (lengths in metres; empty / 0 = taken from the hologram)."""
 
+    view: tuple = ()
     position: tuple = (0.0, 0.0, 0.0)
     look_at: tuple = (0.0, 0.0, -1.0)
     up: tuple = (0.0, 1.0, 0.0)
@@ -43,13 +44,15 @@ class Params:
     supersample: int = 1
 
     def __post_init__(self):
-        for name in ("position", "look_at", "up", "resolution", "principal_point"):
+        for name in ("view", "position", "look_at", "up", "resolution", "principal_point"):
             object.__setattr__(self, name, tuple(getattr(self, name)))
         for name, value, allowed in (("aperture_shape", self.aperture_shape, APERTURE_SHAPES),
                                      ("apodization", self.apodization, APODIZATIONS),
                                      ("composition", self.composition, COMPOSITIONS)):
             if value not in allowed:
                 raise ValueError(f"{name}: {value!r} must be one of {allowed}")
+        if self.view and len(self.view) != 2:
+            raise ValueError(f"view: {list(self.view)} must be [v, u] (view-grid coordinates) or empty")
         if int(self.supersample) < 1:
             raise ValueError(f"supersample: {self.supersample} must be >= 1")
         for name in ("focus_distance", "aperture", "focal_length_px"):
@@ -80,7 +83,6 @@ def resolve_camera(attrs, params):
         Aperture larger than the hologram; field of view beyond what the pitch samples
         (sin theta > lambda / (2 d), App. A.4); a default that the hologram cannot supply.
     """
-    pose = camera_pose(params.position, params.look_at, params.up)
     pitch = float(attrs["pitch"])
     ny, nx = attrs["shape"]
 
@@ -89,6 +91,15 @@ def resolve_camera(attrs, params):
             raise ValueError(f"{what}: 0 / empty means 'from the hologram', but its attrs have no {key!r}; "
                              f"set {what} explicitly")
         return attrs[key]
+
+    if params.view:
+        nv, nu = need("grid", "view")
+        b = float(need("baseline", "view"))
+        v, u = (float(c) for c in params.view)
+        x, y = (u - (nu - 1) / 2) * b, -(v - (nv - 1) / 2) * b
+        pose = camera_pose((x, y, 0.0), (x, y, -1.0), (0.0, 1.0, 0.0))
+    else:
+        pose = camera_pose(params.position, params.look_at, params.up)
 
     aperture = params.aperture or float(need("baseline", "aperture"))
     extent = min(ny, nx) * pitch
@@ -104,7 +115,7 @@ def resolve_camera(attrs, params):
     h, w = resolution
     if params.principal_point:
         pp = tuple(float(c) for c in params.principal_point)
-    elif params.sensor_shift:
+    elif params.sensor_shift or params.view:
         zf = float(need("focus_distance", "sensor_shift"))
         pp = ((w - 1) / 2 + f_px * pose.position[0] / zf, (h - 1) / 2 - f_px * pose.position[1] / zf)
     else:

@@ -119,3 +119,14 @@ def test_field_of_view_beyond_the_hologram_band_is_refused():
     with pytest.raises(ValueError, match="focal_length_px"):
         render.resolve_camera(point_hologram(n=64).attrs, render.Params(aperture=1e-4, resolution=(64, 64),
                                                                          focal_length_px=100.0, focus_distance=0.1))
+
+
+def test_view_coordinates_place_a_sensor_shifted_camera_on_the_grid(point_node):
+    by_view = run_plan(render.STAGE, {"hologram": point_node}, render.Params(
+        view=(1, 1.5), focus_distance=depth_of(2.0))).arrays["image"][:]
+    by_position = run_plan(render.STAGE, {"hologram": point_node}, render.Params(
+        position=(0.005, 0, 0), look_at=(0.005, 0, -1), sensor_shift=True,
+        focus_distance=depth_of(2.0))).arrays["image"][:]
+    assert np.array_equal(by_view, by_position)
+    with pytest.raises(ValueError, match="view"):
+        render.Params(view=(1.0,))

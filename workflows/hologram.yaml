@@ -1,0 +1,48 @@
+# Light-field folder -> depth field -> hologram (+ speckle sets) -> wave-camera views
+# (thesis Sect. 6.3, 6.4; camera Sect. 4.4).
+#
+#   holoflow run workflows/hologram.yaml --set lightfield.path=/data/hci/boxes
+#
+# lightfield.path: an HCI 4D light field benchmark folder or an image folder with its sidecar.
+# The hologram's wavelengths and pitch are derived from the light field (three wavelengths in
+# the ratio 633:532:450 nm, lambda_red = b / (oversampling f_px)); `holo.sets` hologram sets
+# are rendered and summed in intensity. Views: `view: [v, u]` places a sensor-shifted camera
+# on the camera grid (fractional = a novel viewpoint); `position`/`look_at` place it anywhere
+# in front of the hologram (z >= 0). Images are written as 16-bit PNG and float EXR (linear).
+#
+# Cost: a 9x9 HCI light field of 512x512 views gives a ~12k x 12k hologram; the layered
+# evaluator and 1024-sample chunks keep it to one pass over each chunk's ~1e6 sources.
+schema_version: 1
+store: ./.holoflow
+stages:
+  lightfield:
+    uses: acquire.lightfield
+    params: {path: ./lightfield}
+  depth:
+    uses: depth_field
+    inputs: {lightfield: lightfield}
+    params: {steps: 64, criterion: fmc, passes: 2}
+  holo:
+    uses: hologram
+    inputs: {lightfield: lightfield, depth: depth}
+    params: {oversampling: 2.0, sets: 4, overlap: 0.25, evaluator: layered, tolerance: 0.01, chunk: 1024}
+  view_input:
+    uses: render
+    inputs: {hologram: holo}
+    params: {view: [4, 4]}
+    exports:
+      - {array: image, to: out/hologram/view_input.png, bits: 16}
+      - {array: image, to: out/hologram/view_input.exr}
+  view_novel:
+    uses: render
+    inputs: {hologram: holo}
+    params: {view: [3.5, 4.5]}
+    exports:
+      - {array: image, to: out/hologram/view_novel.png, bits: 16}
+      - {array: image, to: out/hologram/view_novel.exr}
+  view_front:
+    uses: render
+    inputs: {hologram: holo}
+    params: {position: [0.0, 0.0, 0.1], look_at: [0.0, 0.0, -1.0], supersample: 2}
+    exports:
+      - {array: image, to: out/hologram/view_front_10cm.png, bits: 16}
