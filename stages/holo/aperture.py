@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import scipy.fft
 from scipy.ndimage import map_coordinates
@@ -45,16 +46,33 @@ def _freqs(n, pitch):
     return scipy.fft.fftfreq(n, pitch)
 
 
+@numba.njit(parallel=True, cache=True)
+def _asm_kernel(f, inv_l2, distance, flim, out):
+    n = f.shape[0]
+    for i in numba.prange(n):
+        fy = f[i]
+        for j in range(n):
+            fx = f[j]
+            arg = inv_l2 - fx * fx - fy * fy
+            if arg <= 0 or abs(fx) > flim or abs(fy) > flim:
+                out[i, j] = 0
+            else:
+                ph = (2 * math.pi * math.sqrt(arg) * distance) % (2 * math.pi)
+                out[i, j] = complex(math.cos(ph), math.sin(ph))
+
+
 def asm_transfer(n, pitch, wavelength, distance):
-    """Band-limited angular-spectrum transfer function on an (n, n) FFT grid (unshifted order)."""
+    """Band-limited angular-spectrum transfer function on an (n, n) FFT grid (unshifted order).
+
+    H = exp(i 2 pi z sqrt(1/lambda^2 - fx^2 - fy^2)), zero for evanescent waves and beyond the
+    band limit |f| <= 1 / (lambda sqrt((2 df z)^2 + 1)) that keeps the padded grid alias-free.
+    """
     f = _freqs(n, pitch)
-    fx, fy = f[None, :], f[:, None]
-    arg = 1.0 / wavelength ** 2 - fx ** 2 - fy ** 2
-    kz = 2 * np.pi * np.sqrt(np.maximum(arg, 0))
     df = 1.0 / (n * pitch)
-    flim = 1.0 / (wavelength * math.sqrt((2 * df * distance) ** 2 + 1))
-    ok = (arg > 0) & (np.abs(fx) <= flim) & (np.abs(fy) <= flim)
-    return np.where(ok, np.exp(1j * np.mod(kz * distance, 2 * np.pi)), 0).astype(np.complex64)
+    out = np.empty((n, n), np.complex64)
+    _asm_kernel(f, 1.0 / wavelength ** 2, float(distance), 1.0 / (wavelength * math.sqrt((2 * df * distance) ** 2 + 1)),
+                out)
+    return out
 
 
 def parallel_field(read, holo_shape, pitch, wavelength, centre, distance, n, sin_max):
@@ -68,9 +86,14 @@ def parallel_field(read, holo_shape, pitch, wavelength, centre, distance, n, sin
     if distance == 0:
         return read_window(read, holo_shape, pitch, centre, n)[0]
     tan = sin_max / math.sqrt(max(1 - sin_max ** 2, 1e-12))
-    m = n + 2 * int(math.ceil(distance * tan / pitch)) + 2
-    m = min(m, 2 * max(holo_shape) + n)
-    m += m % 2
+    reach = int(math.ceil(distance * tan / pitch)) + 1
+    # The window need not extend past the hologram: half-width = the farther hologram edge seen
+    # from the camera, at most n/2 + reach (and at least the aperture).
+    ci = centre[1] / pitch + holo_shape[0] / 2
+    cj = centre[0] / pitch + holo_shape[1] / 2
+    edge = max(ci, holo_shape[0] - ci, cj, holo_shape[1] - cj)
+    half = max(n / 2, min(n / 2 + reach, edge + 1))
+    m = int(math.ceil(half)) * 2
     window, (wx0, wy0) = read_window(read, holo_shape, pitch, centre, m)
     size = scipy.fft.next_fast_len(2 * m)
     spec = scipy.fft.fft2(window, s=(size, size), workers=_WORKERS)
