@@ -43,6 +43,7 @@ class Params:
     focal_length_px: float = 0.0
     focus_distance: float = 0.0
     amplitude: str = "auto"
+    edge_correction: bool = True
     view_rows_per_tile: int = 1
 
     def __post_init__(self):
@@ -217,6 +218,7 @@ def plan(inputs, params) -> Plan:
         "wavelengths": list(g.wavelengths), "aperture": g.aperture, "aperture_samples": g.samples,
         "angular_resolution": g.angular_resolution, "depth_range": list(g.depth_range),
         "speckle_sets": int(field.shape[0]), "apodization": params.apodization, "amplitude": g.amplitude,
+        "edge_correction": params.edge_correction,
     }
     spec = ArraySpec(shape=(nv, nu, h, w, c), dtype="float32", chunks=(rows, nu, h, w, c), kind="image",
                      tile_axes=(0,))
@@ -241,7 +243,7 @@ def kernel(tile, inputs, params):
             slab, pitch=g.pitch, wavelength=lam, hologram_shape=g.shape, grid=g.grid, baseline=g.baseline,
             resolution=g.resolution, focal_length_px=g.focal_length_px, focus_distance=g.focus_distance,
             aperture_samples=g.samples, view_rows=v_rows, row_offset=r0, apodization=params.apodization,
-            amplitude=g.amplitude)
+            amplitude=g.amplitude, edge_correction=params.edge_correction)
     return {"lightfield": out}
 
 

@@ -142,14 +142,17 @@ def bin_coordinates(alpha, beta, *, n, pitch, wavelength):
 def sample_intensity(intensity, map_x, map_y, *, bins_per_pixel=1.0):
     """Bilinear samples of a spectrum's intensity at fractional bins.
 
-    Where one pixel spans several bins (``bins_per_pixel`` > 1.5), the
-    intensity is first box-filtered over that many bins: the thesis's
-    low-pass before down-sampling that removes the finer speckle of a large
-    aperture (Sect. 6.3.2 "Speckle elimination", 4.4.5).
+    Where one pixel spans several bins (``bins_per_pixel`` q > 1.5), the intensity is first
+    low-pass filtered over about one pixel: the thesis's low-pass before down-sampling that
+    removes the finer speckle of a large aperture (Sect. 6.3.2 "Speckle elimination",
+    4.4.5), here a centred triangle of half-width q bins (weights 1 - |m|/q), which also
+    keeps each pixel centred on its own direction.
     """
     if bins_per_pixel > 1.5:
-        k = int(round(bins_per_pixel))
-        intensity = cv2.blur(intensity, (k, k), borderType=cv2.BORDER_CONSTANT)
+        r = int(np.floor(bins_per_pixel))
+        taps = 1.0 - np.abs(np.arange(-r, r + 1)) / bins_per_pixel
+        taps = (taps / taps.sum()).astype(np.float32)
+        intensity = cv2.sepFilter2D(intensity, -1, taps, taps, borderType=cv2.BORDER_CONSTANT)
     return cv2.remap(intensity, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
@@ -160,6 +163,34 @@ def sample_complex(spectrum, map_x, map_y):
     im = cv2.remap(np.ascontiguousarray(spectrum.imag, dtype=np.float32), map_x, map_y, cv2.INTER_LINEAR,
                    borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     return (re + 1j * im).astype(np.complex64)
+
+
+def edge_coverage(n, bins_per_pixel, pixels, apodization="cosine"):
+    """Fraction of a full neighbourhood's light that reaches each pixel of a row of ``pixels`` (1-D).
+
+    With one source per pixel and none beyond the image (the forward mapping of Sect. 6.3.2),
+    pixels near the border lose the light their neighbours beyond the border would have
+    spread into them through the window's point-spread function (taken over one period
+    of its DTFT, |bin offset| <= n/2). Returns, per pixel, the
+    expected intensity of a uniform unit field of sources at the image's pixels divided by
+    that of an unbounded one, through the same |DTFT(window)|^2, box filter and sampling as
+    :func:`sample_intensity`; 1 in the interior.
+    """
+    q = float(bins_per_pixel)
+    w = window(n, apodization)
+    offsets = np.arange(n) - n / 2
+
+    def expected(first, last):
+        src = n / 2 + q * (np.arange(first, last) - pixels // 2)          # source bins
+        x = np.arange(n)[:, None] - src[None, :]                            # bin - source
+        amp = np.exp(-2j * np.pi * x[..., None] * offsets / n) @ w          # DTFT of the window
+        e = np.where(np.abs(x) <= n / 2, np.abs(amp) ** 2, 0.0).sum(axis=1).astype(np.float32)
+        at = (n / 2 + q * (np.arange(pixels) - pixels // 2)).astype(np.float32)
+        row = np.repeat(e[None, :], 3, axis=0)
+        return sample_intensity(row, at[None, :], np.ones((1, pixels), np.float32), bins_per_pixel=q)[0]
+
+    reach = int(np.ceil(n / q)) + 2                                         # one period of the DTFT
+    return expected(0, pixels) / expected(-reach, pixels + reach)
 
 
 def radiometric_gain(distance, *, n, pitch, wavelength, focal_length_px, focus_distance, energy,

@@ -6,13 +6,14 @@ import numpy as np
 
 from stages.inverse_ops.geometry import pixel_directions, view_centres
 from stages.inverse_ops.stft import (aperture_kernel, aperture_origin, bin_coordinates, cut_aperture,
-                                     local_spectrum, radiometric_gain, sample_complex, sample_intensity,
+                                     edge_coverage, local_spectrum, radiometric_gain, sample_complex, sample_intensity,
                                      spectral_intensity, window_energy)
 
 
 def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline, resolution,
                      focal_length_px, focus_distance, aperture_samples, view_rows=None, row_offset=0,
-                     apodization="cosine", amplitude="thesis", batch=16, workers=None):
+                     apodization="cosine", amplitude="thesis", edge_correction=True, lens_focus=None,
+                     batch=16, workers=None):
     """Views LF[v, u, t, s] of one wavelength of a hologram, speckle sets summed in intensity.
 
     Parameters
@@ -34,6 +35,12 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     apodization : {"cosine", "hann", "none"}
     amplitude : {"thesis", "unit"}
         Source amplitude convention, see :func:`stft.radiometric_gain`.
+    lens_focus : float, optional
+        Distance the lens function focuses (metres); default ``focus_distance``. The
+        pixel geometry always follows ``focus_distance``.
+    edge_correction : bool
+        Divide by :func:`stft.edge_coverage`: right when the hologram holds sources only
+        inside the light field's field of view (as the forward mapping M makes it).
     batch : int
         Apertures transformed per FFT call.
 
@@ -62,10 +69,14 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     n = int(aperture_samples)
     view_rows = list(range(nv)) if view_rows is None else list(view_rows)
     ys, xs = view_centres(grid, baseline)
-    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength, focal_length=focus_distance,
+    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength,
+                             focal_length=focus_distance if lens_focus is None else lens_focus,
                              apodization=apodization)
     q = n * pitch / (wavelength * focal_length_px)
     out = np.zeros((len(view_rows), nu, h, w), dtype=np.float32)
+    coverage = 1.0
+    if edge_correction:
+        coverage = edge_coverage(n, q, h, apodization)[:, None] * edge_coverage(n, q, w, apodization)[None, :]
     jobs = [(i, u) for i in range(len(view_rows)) for u in range(nu)]
     for start in range(0, len(jobs), batch):
         chunk = jobs[start:start + batch]
@@ -85,7 +96,7 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
             gain = radiometric_gain(dist, n=n, pitch=pitch, wavelength=wavelength,
                                     focal_length_px=focal_length_px, focus_distance=focus_distance,
                                     energy=window_energy(n, inside, apodization), amplitude=amplitude)
-            out[i, u] = sample_intensity(spec, mx, my, bins_per_pixel=q) * gain
+            out[i, u] = sample_intensity(spec, mx, my, bins_per_pixel=q) * (gain / coverage)
     return out
 
 
