@@ -20,7 +20,7 @@ import math
 import numba
 import numpy as np
 import scipy.fft
-from scipy.ndimage import convolve1d, map_coordinates
+from scipy.ndimage import convolve1d, map_coordinates, uniform_filter1d
 
 from stages.holo.pointsum import _sincos
 
@@ -29,9 +29,10 @@ APODIZATIONS = ("cosine", "none")
 
 
 @numba.njit(parallel=True, fastmath=True, cache=True)
-def _pupil_kernel(field, out, pitch, half, circular, cosine, kf_mod, k, f):
+def _pupil_kernel(field, out, pitch, half, circular, cosine, kf_mod, k, f, w2_rows):
     n = field.shape[0]
     for i in numba.prange(n):
+        w2_rows[i] = 0
         y = (np.float32(i) - np.float32(n / 2)) * pitch
         for j in range(n):
             x = (np.float32(j) - np.float32(n / 2)) * pitch
@@ -46,6 +47,7 @@ def _pupil_kernel(field, out, pitch, half, circular, cosine, kf_mod, k, f):
             if not inside:
                 out[i, j] = 0
                 continue
+            w2_rows[i] += w * w
             rho2 = x * x + y * y
             phase = -(kf_mod + k * rho2 / (math.sqrt(rho2 + f * f) + f))
             sn, cs = _sincos(phase)
@@ -75,20 +77,11 @@ def pupil(field, *, pitch, wavelength, focal_length, aperture, shape="circular",
     field = np.ascontiguousarray(field, np.complex64)
     out = np.empty_like(field)
     k = 2 * np.pi / wavelength
+    w2_rows = np.zeros(field.shape[0], np.float64)
     _pupil_kernel(field, out, np.float32(pitch), np.float32(aperture / 2), shape == "circular",
                   apodization == "cosine", np.float32(np.mod(k * focal_length, 2 * np.pi)), np.float32(k),
-                  np.float32(focal_length))
-    n = field.shape[0]
-    c = (np.arange(n) - n / 2) * pitch
-    half = aperture / 2
-    if shape == "circular":
-        rho = np.hypot(c[None, :], c[:, None])
-        w = np.where(rho <= half, np.cos(np.pi / 2 * rho / half) if apodization == "cosine" else 1.0, 0.0)
-        w2 = float(np.sum(w ** 2))
-    else:
-        w1 = np.where(np.abs(c) <= half, np.cos(np.pi / 2 * c / half) if apodization == "cosine" else 1.0, 0.0)
-        w2 = float(np.sum(w1 ** 2) ** 2)
-    return out, w2
+                  np.float32(focal_length), w2_rows)
+    return out, float(w2_rows.sum())
 
 
 def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
@@ -130,9 +123,14 @@ def pixel_integrate(intensity, width):
 
     Pixel values are then integrals over the pixel (Eq. 4.6's "weighted sum of the directional
     cosines") rather than point samples, which would over-read narrow spots at pixel centres.
+    Boxes wider than 3 bins use the nearest odd integer width (running mean, O(1) per bin).
     """
     if width <= 1:
         return intensity
+    if width > 3:
+        size = 2 * int(round((width - 1) / 2)) + 1
+        out = uniform_filter1d(intensity, size, axis=0, mode="constant")
+        return uniform_filter1d(out, size, axis=1, mode="constant")
     k = box_kernel(width).astype(np.float32)
     out = convolve1d(intensity, k, axis=0, mode="constant")
     return convolve1d(out, k, axis=1, mode="constant")
