@@ -63,6 +63,7 @@ def test_chromatic_focal_shift_follows_the_wavelength_ratio():
 
 
 @pytest.mark.parametrize("position,look_at", [
+    ((3e-4, 0.0, 0.03), (3e-4, 0.0, -1.0)),        # parallel, 3 cm in front, offset
     ((0.0, 0.0, 0.02), (0.003, 0.0, -1.0)),       # tilted about y
     ((2e-4, -1e-4, 0.01), (-0.002, 0.002, -0.5)),  # offset and tilted about both axes
 ])
