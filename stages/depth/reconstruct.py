@@ -136,6 +136,16 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
                   variance_threshold)
     else:
         run(ds, False, None, cost, var)
+        # Planes of points near the image edge lose the samples that leave the image.
+        edge = np.zeros(shape[1:], bool)
+        tt = np.arange(g[0], g[1])[:, None]
+        ss = np.arange(g[2], g[3])[None, :]
+        edge |= (tt < m) | (tt >= h - m) | (ss < m) | (ss >= w - m)
+        if edge.any():
+            base = cost
+            cost = np.empty_like(base)
+            run(ds, True, base, cost, var, edge)
+            del base
         settled = np.zeros(shape[1:], bool)
         for _ in range(passes - 1):
             d_star, cmin, cmean = refine_minimum(cost, ds)
@@ -262,9 +272,11 @@ def estimate(lf, *, disparity_range, steps, criterion="fmc", passes=2, occlusion
     p_s"), and every other ray takes the minimum of the cost of the planes
     through it (read bilinearly from the grid). Two additions beyond the
     text, as a careful engineer would make them: the minimum is refined
-    between shears by a parabola through its neighbours, and settling is
-    judged relative to the point's own cost range (the thesis leaves the
-    threshold open).
+    between shears by a parabola through its neighbours; settling is judged
+    relative to the point's own mean cost (the thesis leaves the threshold
+    open); samples are interpolated by cubic convolution; and samples that
+    leave the image are treated like claimed rays (removed and filled)
+    rather than repeated from the edge.
     """
     lf = np.asarray(lf)
     if lf.ndim == 4:

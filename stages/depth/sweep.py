@@ -27,8 +27,8 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
 
     ``out`` and ``var_out`` (len(ds), nt, ns) receive the criterion and the
     plane variance. With ``use_claims``, a sample is removed (and filled) when
-    one of the up to 2×2 rays its interpolation centres on has a claim above
-    d + half_step; a plane that loses nothing, or keeps fewer than
+    it falls outside the image, or one of the up to 2×2 rays its
+    interpolation centres on has a claim above d + half_step; a plane that loses nothing, or keeps fewer than
     ``min_visible`` of its rays, takes ``base`` (when ``use_base``) or its
     unmasked criterion. Points whose ``need`` is False take ``base`` at once.
     """
@@ -59,6 +59,10 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                             i = v * nu + u
                             vis[i] = True
                             ps = s + d * (uc - u)
+                            if pt < 0.0 or pt > h - 1.0 or ps < 0.0 or ps > w - 1.0:
+                                vis[i] = False  # the ray leaves the image: a missing sample
+                                removed += 1
+                                continue
                             rs0 = int(math.floor(ps))
                             rs1 = rs0 + 1 if ps > rs0 else rs0
                             for rt in range(rt0, rt1 + 1):

@@ -20,8 +20,10 @@ import sys
 import time
 
 CASES = [
-    {"name": "9x9x128x128, 64 steps", "grid": [9, 9], "size": [128, 128], "steps": 64, "target_s": 20},
-    {"name": "16x16x384x192, 163 steps", "grid": [16, 16], "size": [384, 192], "steps": 163, "target_s": 120},
+    {"name": "9x9x128x128, 64 steps", "grid": [9, 9], "size": [128, 128], "steps": 64, "target_s": 20,
+     "one_pass": True},
+    {"name": "16x16x384x192, 163 steps", "grid": [16, 16], "size": [384, 192], "steps": 163, "target_s": 120,
+     "one_pass": False},
 ]
 
 
@@ -47,9 +49,11 @@ def _child(case):
     d = estimate(lf, disparity_range=rng, steps=case["steps"])
     t2 = time.perf_counter() - t
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    t = time.perf_counter()
-    estimate(lf, disparity_range=rng, steps=case["steps"], passes=1)
-    t1 = time.perf_counter() - t
+    t1 = float("nan")
+    if case["one_pass"]:
+        t = time.perf_counter()
+        estimate(lf, disparity_range=rng, steps=case["steps"], passes=1)
+        t1 = time.perf_counter() - t
     t = time.perf_counter()
     structure_tensor_disparity(lf, disparity_range=rng)
     tst = time.perf_counter() - t
@@ -62,7 +66,8 @@ def main():
         _child(json.loads(sys.argv[2]))
         return
     cases = CASES[:1] if "--quick" in sys.argv else CASES
-    print("depth field speed (two-plane analytic light field, RGB float32; 2 shared cores — noisy)")
+    print("depth field speed (two-plane analytic light field, RGB float32; 2 shared cores — noisy); "
+          "one-pass timed on the small case only")
     for case in cases:
         out = subprocess.run([sys.executable, __file__, "--child", json.dumps(case)], capture_output=True,
                              text=True, check=True)
