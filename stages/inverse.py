@@ -34,6 +34,7 @@ class Params:
     """Parameters of the inverse mapping (SI units; 0 or empty means "from the input")."""
 
     aperture: float = 0.0
+    aperture_rule: str = "depth_of_field"
     angular_resolution: float = 0.0
     depth_range: tuple = ()
     apodization: str = "cosine"
@@ -51,6 +52,8 @@ class Params:
             object.__setattr__(self, name, tuple(getattr(self, name)))
         if self.apodization not in APODIZATIONS:
             raise ValueError(f"inverse.apodization={self.apodization!r} must be one of {APODIZATIONS}")
+        if self.aperture_rule not in ("depth_of_field", "tile"):
+            raise ValueError(f"inverse.aperture_rule={self.aperture_rule!r} must be 'depth_of_field' or 'tile'")
         if self.amplitude not in ("auto", "thesis", "unit"):
             raise ValueError(f"inverse.amplitude={self.amplitude!r} must be 'auto', 'thesis' or 'unit'")
         if self.view_rows_per_tile < 1:
@@ -138,6 +141,8 @@ def resolve(attrs, params, depth_node=None) -> Geometry:
     depth_range = depth_range_of(attrs, params, depth_node)
     if params.aperture:
         aperture = float(params.aperture)
+    elif params.aperture_rule == "tile":
+        aperture = min(baseline, extent)
     else:
         aperture = aperture_for_resolution(lam, dalpha)
         if depth_range is not None:

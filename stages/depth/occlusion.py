@@ -25,17 +25,16 @@ def no_claims(shape) -> np.ndarray:
 
 
 @njit(cache=True)
-def fill_holes(x, visible, nv, nu, out):
+def fill_holes(x, visible, nv, nu, out, known, prev):
     """Fill the invisible samples of a flattened (nv, nu) plane by a normalised 3×3 Gauss.
 
     Each pass sets every hole with at least one known 8-neighbour to the
     Gauss-weighted mean of its known neighbours (weights 4 centre, 2 edge,
     1 corner); passes repeat until no hole is left. Visible samples are
-    copied unchanged. Returns False if nothing is visible.
+    copied unchanged. ``known`` and ``prev`` are bool work buffers of nv·nu.
+    Returns False if nothing is visible.
     """
     n = nv * nu
-    known = np.empty(n, dtype=np.bool_)
-    prev = np.empty(n, dtype=np.bool_)
     count = 0
     for i in range(n):
         known[i] = visible[i]

@@ -15,8 +15,40 @@ import numpy as np
 from numba import njit, prange
 
 from .criteria import plane_criterion
-from .epi import sample_plane
 from .occlusion import fill_holes
+
+
+@njit(cache=True)
+def _taps(ds_k, centre, n):
+    """Integer offsets floor(d·(centre − i)) and the 4 cubic weights of each view row/column i."""
+    off = np.empty(n, np.int64)
+    wts = np.empty((n, 4))
+    for i in range(n):
+        p = ds_k * (centre - i)
+        o = int(math.floor(p))
+        f = p - o
+        off[i] = o
+        wts[i, 0] = ((-0.5 * f + 1.0) * f - 0.5) * f
+        wts[i, 1] = (1.5 * f - 2.5) * f * f + 1.0
+        wts[i, 2] = ((-1.5 * f + 2.0) * f + 0.5) * f
+        wts[i, 3] = (0.5 * f - 0.5) * f * f
+    return off, wts
+
+
+@njit(cache=True)
+def _sample(grey, it, js, toff, twts, soff, swts, x):
+    """Shear plane at grey row ``it``, column ``js`` from precomputed taps (see :func:`_taps`)."""
+    nv, nu = grey.shape[0], grey.shape[1]
+    for v in range(nv):
+        i0 = it + toff[v]
+        for u in range(nu):
+            j0 = js + soff[u]
+            acc = 0.0
+            for r in range(4):
+                row = grey[v, u, i0 - 1 + r]
+                acc += twts[v, r] * (swts[u, 0] * row[j0 - 1] + swts[u, 1] * row[j0]
+                                     + swts[u, 2] * row[j0 + 1] + swts[u, 3] * row[j0 + 2])
+            x[v * nu + u] = acc
 
 
 @njit(parallel=True, cache=True)
@@ -38,10 +70,14 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
     hc, wc = claims.shape[2], claims.shape[3]
     for k in range(ds.shape[0]):
         d = ds[k]
+        toff, twts = _taps(d, vc, nv)
+        soff, swts = _taps(d, uc, nu)
         for a in prange(nt):
             x = np.empty(n)
             filled = np.empty(n)
             vis = np.empty(n, dtype=np.bool_)
+            known = np.empty(n, dtype=np.bool_)
+            prev = np.empty(n, dtype=np.bool_)
             t = t0 + a
             for b in range(ns):
                 s = s0 + b
@@ -79,11 +115,11 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                         out[k, a, b] = base[k, a, b]
                         var_out[k, a, b] = math.nan
                         continue
-                    sample_plane(grey, g_t0, g_s0, t, s, d, vc, uc, x)
+                    _sample(grey, t - g_t0, s - g_s0, toff, twts, soff, swts, x)
                     c, var = plane_criterion(x, nv, nu, fv, fu, gain, inv_lam1, fmc)
                 else:
-                    sample_plane(grey, g_t0, g_s0, t, s, d, vc, uc, x)
-                    fill_holes(x, vis, nv, nu, filled)
+                    _sample(grey, t - g_t0, s - g_s0, toff, twts, soff, swts, x)
+                    fill_holes(x, vis, nv, nu, filled, known, prev)
                     c, var = plane_criterion(filled, nv, nu, fv, fu, gain, inv_lam1, fmc)
                     if not fmc:
                         mean = 0.0

@@ -50,15 +50,16 @@ def test_fill_holes_keeps_visible_and_reproduces_a_constant_plane():
     vis[[0, 6, 7, 12, 24]] = False
     x[~vis] = 9.0
     out = np.empty(25)
-    assert fill_holes(x, vis, 5, 5, out)
+    work = (np.empty(25, bool), np.empty(25, bool))
+    assert fill_holes(x, vis, 5, 5, out, *work)
     np.testing.assert_allclose(out, 0.4)
     # A linear ramp filled at one interior hole: the symmetric Gauss gives the exact value.
     ramp = np.add.outer(np.arange(5.0), 2 * np.arange(5.0)).ravel()
     vis = np.ones(25, bool)
     vis[12] = False
-    fill_holes(ramp, vis, 5, 5, out)
+    fill_holes(ramp, vis, 5, 5, out, *work)
     assert out[12] == pytest.approx(ramp[12])
-    assert not fill_holes(ramp, np.zeros(25, bool), 5, 5, out)
+    assert not fill_holes(ramp, np.zeros(25, bool), 5, 5, out, *work)
 
 
 def test_claims_cover_the_rays_of_a_point():

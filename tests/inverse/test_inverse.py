@@ -112,6 +112,8 @@ def test_auto_aperture_follows_resolution_and_depth():
     assert deep.attrs["aperture"] < a_res                                    # DoF-limited
     fixed = inverse.plan({"hologram": holo}, inverse.Params(aperture=100e-6))
     assert fixed.attrs["aperture_samples"] == 50
+    tile = inverse.plan({"hologram": holo}, inverse.Params(aperture_rule="tile"))
+    assert tile.attrs["aperture_samples"] == round(B / PITCH)
 
 
 def test_pixel_directions_centre_view_is_a_pinhole():
