@@ -14,6 +14,7 @@ the intensity of that spectrum at each pixel's direction cosines
 
 from __future__ import annotations
 
+import functools
 import math
 
 import cv2
@@ -128,9 +129,10 @@ def local_spectrum(block, kernel, *, workers=None):
 
 
 def spectral_intensity(block, kernel, *, workers=None):
-    """|S|^2 of aperture blocks (..., n, n), float32 (no sign fix needed)."""
-    spec = scipy.fft.fft2(block * kernel, workers=workers, overwrite_x=True)
-    return (spec.real ** 2 + spec.imag ** 2).astype(np.float32)
+    """|S|^2 of aperture blocks (..., n, n), float32 (no sign fix needed); ``block`` is overwritten."""
+    block = np.multiply(block, kernel, out=block) if block.dtype == np.complex64 else block * kernel
+    spec = scipy.fft.fft2(block, workers=workers, overwrite_x=True)
+    return np.square(spec.real) + np.square(spec.imag)
 
 
 def bin_coordinates(alpha, beta, *, n, pitch, wavelength):
@@ -165,6 +167,7 @@ def sample_complex(spectrum, map_x, map_y):
     return (re + 1j * im).astype(np.complex64)
 
 
+@functools.lru_cache(maxsize=64)
 def edge_coverage(n, bins_per_pixel, pixels, apodization="cosine"):
     """Fraction of a full neighbourhood's light that reaches each pixel of a row of ``pixels`` (1-D).
 
@@ -174,23 +177,25 @@ def edge_coverage(n, bins_per_pixel, pixels, apodization="cosine"):
     of its DTFT, |bin offset| <= n/2). Returns, per pixel, the
     expected intensity of a uniform unit field of sources at the image's pixels divided by
     that of an unbounded one, through the same |DTFT(window)|^2, box filter and sampling as
-    :func:`sample_intensity`; 1 in the interior.
+    :func:`sample_intensity`; 1 in the interior. Cached (the result is read-only).
     """
     q = float(bins_per_pixel)
-    w = window(n, apodization)
-    offsets = np.arange(n) - n / 2
+    over = 16                                                               # table: 1/16 bin steps
+    psf = np.abs(np.fft.fft(window(n, apodization), n * over)) ** 2         # |DTFT(window)|^2, period n
 
     def expected(first, last):
         src = n / 2 + q * (np.arange(first, last) - pixels // 2)          # source bins
         x = np.arange(n)[:, None] - src[None, :]                            # bin - source
-        amp = np.exp(-2j * np.pi * x[..., None] * offsets / n) @ w          # DTFT of the window
-        e = np.where(np.abs(x) <= n / 2, np.abs(amp) ** 2, 0.0).sum(axis=1).astype(np.float32)
+        table = np.interp(np.mod(x, n) * over, np.arange(n * over + 1), np.append(psf, psf[0]))
+        e = np.where(np.abs(x) <= n / 2, table, 0.0).sum(axis=1).astype(np.float32)
         at = (n / 2 + q * (np.arange(pixels) - pixels // 2)).astype(np.float32)
         row = np.repeat(e[None, :], 3, axis=0)
         return sample_intensity(row, at[None, :], np.ones((1, pixels), np.float32), bins_per_pixel=q)[0]
 
     reach = int(np.ceil(n / q)) + 2                                         # one period of the DTFT
-    return expected(0, pixels) / expected(-reach, pixels + reach)
+    out = expected(0, pixels) / expected(-reach, pixels + reach)
+    out.setflags(write=False)
+    return out
 
 
 def radiometric_gain(distance, *, n, pitch, wavelength, focal_length_px, focus_distance, energy,

@@ -1,7 +1,7 @@
 """Round trip LF -> depth -> hologram -> M^-1 -> LF' on a synthetic scene (issue 7).
 
 Run: python tests/benchmarks/bench_roundtrip.py [--scene lambertian] [--resolution 32] [--evaluator exact]
-     [--depth gt,estimated] [--aperture tile|auto|<metres>]
+     [--depth gt,estimated] [--aperture tile|auto|<metres>] [--cache DIR]
 
 For ground-truth and estimated depth (stage depth_field) and 1, 2 and 4 speckle sets, prints the
 mean / min PSNR and mean SSIM over the 9 x 9 views of LF' against the input LF, at full resolution
@@ -9,11 +9,13 @@ and at half resolution (2 x 2 box averages of both: M^-1's resolution when its a
 about two pixels), and the per-view PSNR grid of the main case (GT depth, 2 sets). The 1-set
 hologram is the coherent sum of the 2-set hologram's fields (a set only selects sources). Same-run
 baselines: the no-parallax light field (the centre view copied to every view) and the input blurred
-by a Gaussian of sigma 0.6 px.
+by a Gaussian of sigma 0.6 px. ``--cache DIR`` keeps each hologram field as
+DIR/<depth>_<sets>_<evaluator>.npy and reuses it (the hologram stage dominates the run time).
 """
 
 import argparse
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -61,6 +63,7 @@ def main():
     ap.add_argument("--evaluator", default="exact", choices=["exact", "layered"])
     ap.add_argument("--depth", default="gt,estimated")
     ap.add_argument("--aperture", default="tile")
+    ap.add_argument("--cache", default="")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -91,8 +94,17 @@ def main():
         for sets in (2, 4):
             t0 = time.perf_counter()
             inputs = {"lightfield": lf} if dnode is None else {"lightfield": lf, "depth": dnode}
-            holo = run_plan(hologram.STAGE, inputs, hologram.Params(sets=sets, evaluator=args.evaluator))
-            fields[sets] = (holo.arrays["field"][...], dict(holo.attrs), time.perf_counter() - t0)
+            hparams = hologram.Params(sets=sets, evaluator=args.evaluator)
+            cached = Path(args.cache) / f"{dname}_{sets}_{args.evaluator}.npy" if args.cache else None
+            attrs = dict(hologram.plan(inputs, hparams).attrs)
+            if cached is not None and cached.exists():
+                field = np.load(cached)
+            else:
+                field = run_plan(hologram.STAGE, inputs, hparams).arrays["field"][...]
+                if cached is not None:
+                    cached.parent.mkdir(parents=True, exist_ok=True)
+                    np.save(cached, field)
+            fields[sets] = (field, attrs, time.perf_counter() - t0)
         f2, attrs2, _ = fields[2]
         fields[1] = (f2.sum(axis=0, keepdims=True), dict(attrs2, sets=1), 0.0)
         for sets in (1, 2, 4):
