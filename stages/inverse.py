@@ -28,13 +28,22 @@ from stages.inverse_ops.views import lightfield_views
 #: extra bins are averaged away as speckle, Sect. 6.3.2; cost grows with its square).
 MAX_APERTURE_GROWTH = 2.0
 
+#: How ``aperture = 0`` is chosen. "depth_of_field": the thesis's rule (resolution aperture
+#: grown up to the depth-of-field fit, App. A); "tile": one forward-mapping tile T_uv (the
+#: baseline), which sees exactly its view's sources; "auto": "tile" for a hologram made by the
+#: ``hologram`` stage (attr ``overlap``), else "depth_of_field". Measured on the Lambertian
+#: 9x9 round trip (2 sets, GT depth): tile 23.0 dB vs depth_of_field 16.9 dB mean PSNR -- at one
+#: bin per pixel the neighbouring pixels' sources interfere (speckle), two bins per pixel and
+#: the low-pass average it out, and the extra defocus costs less than that.
+APERTURE_RULES = ("auto", "depth_of_field", "tile")
+
 
 @dataclass(frozen=True)
 class Params:
     """Parameters of the inverse mapping (SI units; 0 or empty means "from the input")."""
 
     aperture: float = 0.0
-    aperture_rule: str = "depth_of_field"
+    aperture_rule: str = "auto"
     angular_resolution: float = 0.0
     depth_range: tuple = ()
     apodization: str = "cosine"
@@ -52,8 +61,8 @@ class Params:
             object.__setattr__(self, name, tuple(getattr(self, name)))
         if self.apodization not in APODIZATIONS:
             raise ValueError(f"inverse.apodization={self.apodization!r} must be one of {APODIZATIONS}")
-        if self.aperture_rule not in ("depth_of_field", "tile"):
-            raise ValueError(f"inverse.aperture_rule={self.aperture_rule!r} must be 'depth_of_field' or 'tile'")
+        if self.aperture_rule not in APERTURE_RULES:
+            raise ValueError(f"inverse.aperture_rule={self.aperture_rule!r} must be one of {APERTURE_RULES}")
         if self.amplitude not in ("auto", "thesis", "unit"):
             raise ValueError(f"inverse.amplitude={self.amplitude!r} must be 'auto', 'thesis' or 'unit'")
         if self.view_rows_per_tile < 1:
@@ -141,7 +150,7 @@ def resolve(attrs, params, depth_node=None) -> Geometry:
     depth_range = depth_range_of(attrs, params, depth_node)
     if params.aperture:
         aperture = float(params.aperture)
-    elif params.aperture_rule == "tile":
+    elif params.aperture_rule == "tile" or (params.aperture_rule == "auto" and "overlap" in attrs):
         aperture = min(baseline, extent)
     else:
         aperture = aperture_for_resolution(lam, dalpha)

@@ -105,7 +105,7 @@ def test_depth_of_field_fit_holds_the_blur_to_one_step():
 
 def test_auto_aperture_follows_resolution_and_depth():
     holo = NodeView.from_numpy({"field": np.zeros((1, 1, N, N), np.complex64)}, _attrs(disparity_range=[0.0, 0.0]))
-    flat = inverse.plan({"hologram": holo}, inverse.Params())
+    flat = inverse.plan({"hologram": holo}, inverse.Params())     # no "overlap" attr: the DoF rule
     a_res = LAM / math.sin(math.atan(1 / F_PX))
     assert math.isclose(flat.attrs["aperture"], 2 * a_res, rel_tol=0.02)   # growth cap on a flat scene
     deep = inverse.plan({"hologram": holo}, inverse.Params(depth_range=(10e-3, 40e-3)))
@@ -114,6 +114,8 @@ def test_auto_aperture_follows_resolution_and_depth():
     assert fixed.attrs["aperture_samples"] == 50
     tile = inverse.plan({"hologram": holo}, inverse.Params(aperture_rule="tile"))
     assert tile.attrs["aperture_samples"] == round(B / PITCH)
+    forward = NodeView.from_numpy({"field": np.zeros((1, 1, N, N), np.complex64)}, _attrs(overlap=0.25))
+    assert inverse.plan({"hologram": forward}, inverse.Params()).attrs["aperture_samples"] == round(B / PITCH)
 
 
 def test_pixel_directions_centre_view_is_a_pinhole():
