@@ -12,8 +12,8 @@ from stages.inverse_ops.stft import (aperture_kernel, aperture_origin, bin_coord
 
 def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline, resolution,
                      focal_length_px, focus_distance, aperture_samples, view_rows=None, row_offset=0,
-                     apodization="cosine", amplitude="thesis", edge_correction=True, lens_focus=None,
-                     batch=16, workers=None):
+                     apodization="cosine", amplitude="thesis", edge_correction=True, batch=16,
+                     workers=None):
     """Views LF[v, u, t, s] of one wavelength of a hologram, speckle sets summed in intensity.
 
     Parameters
@@ -35,9 +35,6 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     apodization : {"cosine", "hann", "none"}
     amplitude : {"thesis", "unit"}
         Source amplitude convention, see :func:`stft.radiometric_gain`.
-    lens_focus : float, optional
-        Distance the lens function focuses (metres); default ``focus_distance``. The
-        pixel geometry always follows ``focus_distance``.
     edge_correction : bool
         Divide by :func:`stft.edge_coverage`: right when the hologram holds sources only
         inside the light field's field of view (as the forward mapping M makes it).
@@ -69,8 +66,7 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     n = int(aperture_samples)
     view_rows = list(range(nv)) if view_rows is None else list(view_rows)
     ys, xs = view_centres(grid, baseline)
-    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength,
-                             focal_length=focus_distance if lens_focus is None else lens_focus,
+    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength, focal_length=focus_distance,
                              apodization=apodization)
     q = n * pitch / (wavelength * focal_length_px)
     out = np.zeros((len(view_rows), nu, h, w), dtype=np.float32)
