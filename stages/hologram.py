@@ -11,7 +11,9 @@ array ``field`` complex64 [k, c, y, x], chunked over (y, x) (tile_axes (2, 3)); 
 iteration * sets + set (:mod:`stages.speckle`), c over ``wavelengths``; sample [i, j] at
 ((i - ny/2) pitch, (j - nx/2) pitch) on the plane z = 0. attrs: ``pitch``, ``wavelengths``,
 ``shape``, ``z`` = 0, ``sets``, ``iterations``, ``overlap``, ``sin_max``,
-``source_solid_angle`` (sr per source, 1/f_px^2: the render stage's radiometric scale) and
+``source_solid_angle`` (sr per source, 1/f_px^2: the render stage's radiometric scale),
+``amplitude`` = "unit" (each source is scaled by its distance so that its wave reaches its
+tile with modulus sqrt(I); a CGH of plain A0 e^{ikr}/r sources is "thesis") and
 the light-field geometry (grid, resolution, baseline, focal_length_px, focus_distance,
 disparity_range, channels).
 """
@@ -90,7 +92,7 @@ def plan(inputs, params):
         "pitch": g.pitch, "wavelengths": list(g.wavelengths), "shape": [ny, nx], "z": 0.0,
         "sets": params.sets, "iterations": params.iterations, "overlap": g.overlap,
         "sin_max": g.sin_max, "source_solid_angle": 1.0 / g.focal_length_px ** 2,
-        "evaluator": params.evaluator,
+        "evaluator": params.evaluator, "amplitude": "unit",
     }
     for key in ("grid", "resolution", "baseline", "focal_length_px", "focus_distance",
                 "disparity_range", "channels"):
@@ -181,7 +183,7 @@ def kernel(tile, inputs, params):
 
 STAGE = Stage(
     name="hologram",
-    version="1",
+    version="2",
     params=Params,
     plan=plan,
     kernel=kernel,

@@ -174,11 +174,12 @@ def resolve(attrs, params, depth_node=None) -> Geometry:
 
 
 def amplitude_convention(attrs):
-    """The hologram's source amplitude convention: its ``amplitude`` attr, else guessed from its maker.
+    """The hologram's source amplitude convention: its ``amplitude`` attr, else "thesis".
 
-    The ``hologram`` stage (forward mapping, marked by its ``source_solid_angle`` attr) scales
-    each source by its distance so the wave reaches its tile with modulus sqrt(I): "unit".
-    Any other hologram (e.g. a CGH of point sources, A0 = sqrt(I), Sect. 4.4.2): "thesis".
+    The ``hologram`` stage (forward mapping) writes ``amplitude: unit``: each source is
+    scaled by its distance so the wave reaches its tile with modulus sqrt(I). Nodes of that
+    stage's version 1 lack the attr and are recognised by ``source_solid_angle``. Any other
+    hologram (e.g. a CGH of point sources, A0 = sqrt(I), Sect. 4.4.2): "thesis".
     """
     if "amplitude" in attrs:
         return str(attrs["amplitude"])

@@ -30,6 +30,7 @@ def test_plan_describes_the_hologram_node(plane):
                 "focus_distance", "source_solid_angle"):
         assert key in plan.attrs
     assert plan.attrs["z"] == 0.0 and len(plan.attrs["wavelengths"]) == 3
+    assert plan.attrs["amplitude"] == "unit"  # the inverse mapping reads it
 
 
 def test_chunks_are_independent_of_the_chunk_size(plane):
