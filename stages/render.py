@@ -11,13 +11,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from stages.contract import ArraySpec, Input, Plan, Stage
-from stages.holo.aperture import parallel_field, tilted_field
 from stages.holo.pose import camera_pose, max_pixel_sine, pixel_direction_cosines
 from stages.holo.reconstruct import reconstruct
-from stages.holo.wavecam import APERTURE_SHAPES, APODIZATIONS, form_image
+from stages.holo.wavecam import APERTURE_SHAPES, APODIZATIONS, form_image, pupil
+from stages.optics.sampling import crop_or_pad
+from stages.optics.tilted import propagate_tilted
+from stages.optics.window import propagate_window
 from stages.speckle import compose
 
 COMPOSITIONS = ("mean", "max")
@@ -158,6 +162,27 @@ def channel_focal_lengths(wavelengths, focus, chromatic):
     return focus * wl / wl[len(wl) // 2]
 
 
+def aperture_field(read, shape, pitch, wavelength, pose, n, sin_max):
+    """The field on the camera's (n, n) aperture grid, in its local frame (Sect. 4.2 step 3).
+
+    A parallel camera takes the window of the parallel plane at its distance
+    (:func:`~stages.optics.window.propagate_window`, reading the hologram region from which
+    light within the imaged angle ``sin_max`` reaches the aperture). A tilted camera takes that
+    plane's field on a 2n window (so the tilted aperture's depth excursion stays inside it) and
+    rotates its angular spectrum onto the aperture plane (Eq. 3.14, linear interpolation as in
+    the thesis, backward waves zeroed, :func:`~stages.optics.tilted.propagate_tilted`).
+    """
+    z = float(pose.position[2])
+    reach = (math.ceil(z * sin_max / math.sqrt(max(1 - sin_max ** 2, 1e-12)) / pitch) + 1) * pitch
+    size = n if pose.parallel else 2 * n
+    field = propagate_window(read, shape, pitch=pitch, wavelength=wavelength, distance=z,
+                             center=tuple(pose.position[:2]), size=size, reach=reach if z else 0.0)
+    if pose.parallel:
+        return field
+    tilted = propagate_tilted(field, pitch=pitch, wavelength=wavelength, rotation=pose.rotation().T, order=1)
+    return crop_or_pad(tilted, (n, n))
+
+
 def render_image(node, arr, is_real, cam, params):
     """The composed intensity image (h, w, c) of every hologram k and wavelength c."""
     attrs = node.attrs
@@ -181,21 +206,18 @@ def render_image(node, arr, is_real, cam, params):
     lead = arr.shape[:-2]
     n_k = int(np.prod(lead[:-1])) if len(lead) >= 2 else 1
     images = np.zeros((n_k, len(wavelengths)) + res, np.float32)
-    for k in range(n_k):
-        for c, lam in enumerate(wavelengths):
+    for c, lam in enumerate(wavelengths):
+        quadrant, w2 = pupil(n, pitch=pitch, wavelength=lam, focal_length=focal[c], aperture=cam.aperture,
+                             shape=params.aperture_shape, apodization=params.apodization)
+        for k in range(n_k):
             def read(rows, cols, k=k, c=c, lam=lam):
                 index = (k, c) if len(lead) == 2 else ((c,) if len(lead) == 1 else ())
                 block = np.asarray(arr[index + (rows, cols)])
                 if is_real:
                     block = reconstruct(block, attrs=attrs, wavelength=lam, rows=rows, cols=cols, shape=shape)
                 return block
-            if cam.pose.parallel:
-                field = parallel_field(read, shape, pitch, lam, cam.pose.position[:2], cam.pose.position[2], n, sin_max)
-            else:
-                field = tilted_field(read, shape, pitch, lam, cam.pose, n, sin_max)
-            images[k, c] = form_image(field, pitch=pitch, wavelength=lam, focal_length=focal[c],
-                                      aperture=cam.aperture, shape=params.aperture_shape,
-                                      apodization=params.apodization, alpha=alpha, beta=beta,
+            field = aperture_field(read, shape, pitch, lam, cam.pose, n, sin_max)
+            images[k, c] = form_image(field, quadrant, w2, pitch=pitch, wavelength=lam, alpha=alpha, beta=beta,
                                       focal_length_px=f_px, solid_angle=solid)
     sets = int(attrs.get("sets", 1))
     iterations = int(attrs.get("iterations", n_k // sets if sets else 1))

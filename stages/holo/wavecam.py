@@ -3,6 +3,7 @@
 U(P') on the aperture -> aperture mask and cosine apodization -> thin lens
 L = exp(-i k sqrt(x^2 + y^2 + f^2)) (Eq. 4.8, image plane at infinity) -> FFT (plane-wave
 decomposition) -> intensities at the direction cosines of the pixels (Eq. 4.6, bilinear).
+The lens, mask and window are those of :mod:`stages.optics.camera`.
 
 Radiometry: with the intensity scaled by Omega_src p^2 / (lambda^2 sum w^2), a point source
 whose wave reaches the aperture with amplitude sqrt(I) contributes I Omega_src / Omega_px
@@ -20,48 +21,27 @@ import math
 import numba
 import numpy as np
 import scipy.fft
-from scipy.ndimage import convolve1d, map_coordinates, uniform_filter1d
+from scipy.ndimage import uniform_filter1d
 
-from stages.holo.pointsum import _sincos
+from stages.optics.camera import aperture_mask, apodization as cosine_window, thin_lens
 
 APERTURE_SHAPES = ("circular", "rectangular")
 APODIZATIONS = ("cosine", "none")
+#: Widest pixel box (spectrum bins) integrated per pixel; wider boxes filter the whole spectrum.
+_MAX_PIXEL_TAPS = 5
 
 
-@numba.njit(parallel=True, fastmath=True, cache=True)
-def _pupil_kernel(field, out, pitch, half, circular, cosine, kf_mod, k, f, w2_rows):
-    n = field.shape[0]
-    for i in numba.prange(n):
-        w2_rows[i] = 0
-        y = (np.float32(i) - np.float32(n / 2)) * pitch
-        for j in range(n):
-            x = (np.float32(j) - np.float32(n / 2)) * pitch
-            if circular:
-                rho = math.sqrt(x * x + y * y)
-                inside = rho <= half
-                w = math.cos(np.float32(math.pi / 2) * rho / half) if cosine else np.float32(1.0)
-            else:
-                inside = abs(x) <= half and abs(y) <= half
-                w = (math.cos(np.float32(math.pi / 2) * x / half) * math.cos(np.float32(math.pi / 2) * y / half)
-                     if cosine else np.float32(1.0))
-            if not inside:
-                out[i, j] = 0
-                continue
-            w2_rows[i] += w * w
-            rho2 = x * x + y * y
-            phase = -(kf_mod + k * rho2 / (math.sqrt(rho2 + f * f) + f))
-            sn, cs = _sincos(phase)
-            v = field[i, j]
-            out[i, j] = complex(w * (v.real * cs - v.imag * sn), w * (v.real * sn + v.imag * cs))
-
-
-def pupil(field, *, pitch, wavelength, focal_length, aperture, shape="circular", apodization="cosine"):
-    """Aperture mask x apodization x thin lens applied to an (n, n) aperture field.
+def pupil(n, *, pitch, wavelength, focal_length, aperture, shape="circular", apodization="cosine"):
+    """Aperture mask x apodization x thin lens of an (n, n) aperture grid, as one quadrant.
 
     Parameters
     ----------
-    field : ndarray, shape (n, n), complex
-        Field on the aperture, centre sample n/2 on the optical axis.
+    n : int
+        Even number of aperture samples per side; sample n/2 is on the optical axis.
+    pitch : float
+        Sample spacing (m).
+    wavelength : float
+        λ (m).
     focal_length : float
         f of Eq. 4.8 (m): a point at distance f becomes a plane wave (image at infinity).
     aperture : float
@@ -72,16 +52,45 @@ def pupil(field, *, pitch, wavelength, focal_length, aperture, shape="circular",
 
     Returns
     -------
-    g : ndarray (n, n) complex64, and the window's sum of squares sum w^2 (for the radiometry).
+    quadrant : ndarray (n/2 + 1, n/2 + 1) complex64
+        w · L at x, y = (i - n/2)·pitch, i = 0..n/2 (the quadrant x, y <= 0). The pupil is
+        even in x and y, so sample (i, j) of the full grid takes quadrant sample
+        (min(i, n - i), min(j, n - j)) (:func:`apply_pupil`).
+    w2 : float
+        Σ w² over the full (n, n) grid (for the radiometry).
     """
-    field = np.ascontiguousarray(field, np.complex64)
-    out = np.empty_like(field)
-    k = 2 * np.pi / wavelength
-    w2_rows = np.zeros(field.shape[0], np.float64)
-    _pupil_kernel(field, out, np.float32(pitch), np.float32(aperture / 2), shape == "circular",
-                  apodization == "cosine", np.float32(np.mod(k * focal_length, 2 * np.pi)), np.float32(k),
-                  np.float32(focal_length), w2_rows)
-    return out, float(w2_rows.sum())
+    h = n // 2
+    q = h + 1
+    x0 = (h - q // 2) * pitch   # quadrant sample i at x = (i - h) pitch
+    centre = (x0, x0)
+    if apodization == "cosine":
+        w = cosine_window((q, q), pitch=pitch, size=aperture, aperture=shape, center=centre)
+    else:
+        w = aperture_mask((q, q), pitch=pitch, size=aperture, kind=shape, center=centre)
+    lens = thin_lens((q, q), pitch=pitch, wavelength=wavelength, focal_length=focal_length, center=centre)
+    mult = np.full(q, 2.0)
+    mult[0] = mult[h] = 1.0
+    w2 = float(mult @ (w.astype(np.float64) ** 2) @ mult)
+    lens *= w
+    return lens, w2
+
+
+@numba.njit(parallel=True, cache=True)
+def _apply_pupil(field, quadrant, out):
+    n = field.shape[0]
+    for i in numba.prange(n):
+        qi = min(np.int64(i), n - np.int64(i))
+        for j in range(n):
+            out[i, j] = field[i, j] * quadrant[qi, min(j, n - j)]
+
+
+def apply_pupil(field, quadrant, *, size=None):
+    """field · pupil (full grid from :func:`pupil`'s quadrant), zero-padded to (size, size) at the end."""
+    n = field.shape[0]
+    size = n if size is None else size
+    out = np.empty((size, size), np.complex64) if size == n else np.zeros((size, size), np.complex64)
+    _apply_pupil(np.ascontiguousarray(field, np.complex64), quadrant, out)
+    return out
 
 
 def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
@@ -90,59 +99,98 @@ def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
     return scipy.fft.next_fast_len(min(max(n, need), max(n, limit)))
 
 
-def spectrum_intensity(g, *, size):
-    """|FFT(g)|^2 on a (size, size) zero-padded grid, zero frequency at index size // 2 (float32)."""
-    spec = scipy.fft.fft2(g, s=(size, size), workers=2)
-    inten = spec.real ** 2 + spec.imag ** 2
-    return scipy.fft.fftshift(inten).astype(np.float32)
-
-
-def sample_directions(intensity, *, pitch, wavelength, alpha, beta):
-    """Bilinear samples of a centred spectrum intensity at direction cosines (alpha, beta).
-
-    The aperture sample n/2 is the optical axis, so its phase reference adds no tilt; bin
-    (iy, ix) of the centred spectrum is the frequency ((iy - M//2), (ix - M//2)) / (M p), i.e.
-    direction cosine lambda times that (Sect. 4.4.1).
-    """
-    size = intensity.shape[0]
-    scale = size * pitch / wavelength
-    coords = np.stack([(beta * scale + size // 2).ravel(), (alpha * scale + size // 2).ravel()])
-    return map_coordinates(intensity, coords, order=1, mode="constant").reshape(alpha.shape)
-
-
 def box_kernel(width):
-    """1-D box of (fractional) ``width`` samples, centred, partial end weights, sum 1."""
+    """1-D box of (fractional) ``width`` samples, centred, partial end weights, sum 1.
+
+    Boxes wider than 3 samples use the nearest odd integer width.
+    """
+    if width <= 1:
+        return np.ones(1)
+    if width > 3:
+        size = 2 * int(round((width - 1) / 2)) + 1
+        return np.full(size, 1.0 / size)
     half = int(math.ceil(width / 2 - 0.5))
     i = np.arange(-half, half + 1)
     weights = np.clip(np.minimum(i + 0.5, width / 2) - np.maximum(i - 0.5, -width / 2), 0, None)
     return weights / weights.sum()
 
 
-def pixel_integrate(intensity, width):
-    """Average the spectrum intensity over a pixel's footprint (``width`` bins, separable box).
+@numba.njit(parallel=True, cache=True)
+def _sample_boxed(spec, shift, rows, cols, box, out):
+    # out[p] = bilinear sample at (rows[p], cols[p]) of B * |S|^2, S[k] = spec[(k + shift) % size],
+    # B the separable box, zero outside the spectrum (and 0 for samples outside it).
+    size = spec.shape[0]
+    hb = box.size // 2
+    for p in numba.prange(rows.size):
+        r, c = rows[p], cols[p]
+        if not (r >= 0 and r <= size - 1 and c >= 0 and c <= size - 1):
+            out[p] = 0
+            continue
+        r0, c0 = int(math.floor(r)), int(math.floor(c))
+        fr, fc = r - r0, c - c0
+        acc = 0.0
+        for dr in range(2):
+            wr = fr if dr else 1 - fr
+            if wr == 0 or r0 + dr > size - 1:
+                continue
+            for dc in range(2):
+                wc = fc if dc else 1 - fc
+                if wc == 0 or c0 + dc > size - 1:
+                    continue
+                s = 0.0
+                for a in range(box.size):
+                    y = r0 + dr + a - hb
+                    if y < 0 or y >= size:
+                        continue
+                    ys = (y + shift) % size
+                    t = 0.0
+                    for b in range(box.size):
+                        x = c0 + dc + b - hb
+                        if x >= 0 and x < size:
+                            v = spec[ys, (x + shift) % size]
+                            t += box[b] * (v.real * v.real + v.imag * v.imag)
+                    s += box[a] * t
+                acc += wr * wc * s
+        out[p] = acc
 
+
+def pixel_samples(spec, *, pitch, wavelength, alpha, beta, width):
+    """Pixel values from the unshifted spectrum ``spec`` (size, size) of the pupil field.
+
+    The spectrum intensity |spec|^2 is averaged over a pixel's footprint (a separable box of
+    ``width`` bins, :func:`box_kernel`) and sampled bilinearly at the direction cosines
+    (alpha, beta) of the pixels: bin (iy, ix) of the centred spectrum is the frequency
+    ((iy - M//2), (ix - M//2)) / (M p), i.e. direction cosine lambda times that (Sect. 4.4.1).
     Pixel values are then integrals over the pixel (Eq. 4.6's "weighted sum of the directional
     cosines") rather than point samples, which would over-read narrow spots at pixel centres.
-    Boxes wider than 3 bins use the nearest odd integer width (running mean, O(1) per bin).
     """
-    if width <= 1:
-        return intensity
-    if width > 3:
-        size = 2 * int(round((width - 1) / 2)) + 1
-        out = uniform_filter1d(intensity, size, axis=0, mode="constant")
-        return uniform_filter1d(out, size, axis=1, mode="constant")
-    k = box_kernel(width).astype(np.float32)
-    out = convolve1d(intensity, k, axis=0, mode="constant")
-    return convolve1d(out, k, axis=1, mode="constant")
+    size = spec.shape[0]
+    scale = size * pitch / wavelength
+    rows = np.ascontiguousarray((beta * scale + size // 2).ravel())
+    cols = np.ascontiguousarray((alpha * scale + size // 2).ravel())
+    box = box_kernel(width)
+    out = np.empty(rows.size, np.float64)
+    if box.size <= _MAX_PIXEL_TAPS:
+        _sample_boxed(spec, size - size // 2, rows, cols, box, out)
+    else:
+        # Wide boxes: a running mean over the whole centred intensity (O(1) per bin).
+        inten = scipy.fft.fftshift(spec.real ** 2 + spec.imag ** 2)
+        inten = uniform_filter1d(uniform_filter1d(inten, box.size, axis=0, mode="constant"), box.size, axis=1,
+                                 mode="constant")
+        _sample_boxed(inten, 0, rows, cols, np.ones(1), out)
+    return out.reshape(alpha.shape)
 
 
-def form_image(field, *, pitch, wavelength, focal_length, aperture, shape, apodization, alpha, beta,
-               focal_length_px, solid_angle):
-    """Intensity image (h, w) float32 of an aperture field (all steps of Sect. 4.4.1)."""
-    g, w2 = pupil(field, pitch=pitch, wavelength=wavelength, focal_length=focal_length,
-                  aperture=aperture, shape=shape, apodization=apodization)
-    size = fft_size(field.shape[0], pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px)
-    inten = spectrum_intensity(g, size=size)
-    inten = pixel_integrate(inten, size * pitch / (wavelength * focal_length_px))
-    img = sample_directions(inten, pitch=pitch, wavelength=wavelength, alpha=alpha, beta=beta)
+def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, alpha, beta, focal_length_px, solid_angle):
+    """Intensity image (h, w) float32 of an aperture field (all steps of Sect. 4.4.1).
+
+    ``pupil_quadrant`` and ``w2`` come from :func:`pupil` for the field's (n, n) grid.
+    """
+    n = field.shape[0]
+    size = fft_size(n, pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px)
+    g = apply_pupil(field, pupil_quadrant, size=size)
+    spec = scipy.fft.fft2(g, overwrite_x=True, workers=2)
+    del g
+    img = pixel_samples(spec, pitch=pitch, wavelength=wavelength, alpha=alpha, beta=beta,
+                        width=size * pitch / (wavelength * focal_length_px))
     return (img * (solid_angle * pitch ** 2 / (wavelength ** 2 * max(w2, 1e-30)))).astype(np.float32)
