@@ -89,8 +89,10 @@ class ToFCamera(Device):
     def _read_once(self) -> ToFFrame:
         head = self._read_header()
         depth_b, amp_b = self.map.blocks["DEPTH"], self.map.blocks["AMPLITUDE"]
-        depth = self.link.read_block(self.device_id, depth_b.address, depth_b.count)
-        amp = self.link.read_block(self.device_id, amp_b.address, amp_b.count)
+        # both images in one bulk read over the link's connections (answered in any
+        # order), strictly between the two header reads
+        depth, amp = self.link.read_spans(self.device_id, [(depth_b.address, depth_b.count),
+                                                           (amp_b.address, amp_b.count)])
         tail = self._read_header()
         if tail["FRAME_COUNTER"] != head["FRAME_COUNTER"]:
             raise TornFrameError(f"frame changed while being read (counter {head['FRAME_COUNTER']} "
@@ -111,6 +113,9 @@ class ToFCamera(Device):
 
         A frame is accepted only if the frame counter read before and after the
         blocks agree and the CRC-32 of the blocks equals the CHECKSUM register.
+        The header is read before the first block is requested and again after
+        the last block has been answered; the blocks in between go over up to
+        ``link.connections`` connections at once (:meth:`ModbusLink.read_spans`).
         Dropped connections, late answers, transient exception codes and torn
         frames are retried as the link's policy says.
         """
