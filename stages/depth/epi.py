@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 
 def view_centre(grid) -> tuple[float, float]:
@@ -63,7 +62,7 @@ def shear_volume(ev, disparity) -> np.ndarray:
     Notes
     -----
     Reference implementation (numpy) of the shear of Sect. 6.3.1; the sweeps
-    evaluate the same samples with :func:`sample_plane` without forming the
+    evaluate the same samples (``stages.depth.sweep``) without forming the
     volume.
     """
     ev = np.asarray(ev, dtype=np.float64)
@@ -85,35 +84,3 @@ def shear_volume(ev, disparity) -> np.ndarray:
                     acc += wt[a][:, None] * ws[b][None, :] * img[rows[a][:, None], cols[b][None, :]]
             out[v, u] = acc
     return out
-
-
-@njit(cache=True)
-def sample_plane(grey, g_t0, g_s0, t, s, d, vc, uc, x):
-    """Fill ``x`` (nv·nu,) with the shear plane of image pixel (t, s) at disparity d (cubic).
-
-    ``grey`` (nv, nu, hg, wg) holds image rows g_t0.. and columns g_s0.., edge
-    padded, wide enough for every 4×4 cubic footprint.
-    """
-    nv, nu = grey.shape[0], grey.shape[1]
-    for v in range(nv):
-        pt = t + d * (vc - v) - g_t0
-        i0 = int(math.floor(pt))
-        f = pt - i0
-        a0 = ((-0.5 * f + 1.0) * f - 0.5) * f
-        a1 = (1.5 * f - 2.5) * f * f + 1.0
-        a2 = ((-1.5 * f + 2.0) * f + 0.5) * f
-        a3 = (0.5 * f - 0.5) * f * f
-        for u in range(nu):
-            ps = s + d * (uc - u) - g_s0
-            j0 = int(math.floor(ps))
-            g = ps - j0
-            b0 = ((-0.5 * g + 1.0) * g - 0.5) * g
-            b1 = (1.5 * g - 2.5) * g * g + 1.0
-            b2 = ((-1.5 * g + 2.0) * g + 0.5) * g
-            b3 = (0.5 * g - 0.5) * g * g
-            acc = 0.0
-            for r in range(4):
-                row = grey[v, u, i0 - 1 + r]
-                val = b0 * row[j0 - 1] + b1 * row[j0] + b2 * row[j0 + 1] + b3 * row[j0 + 2]
-                acc += (a0 if r == 0 else a1 if r == 1 else a2 if r == 2 else a3) * val
-            x[v * nu + u] = acc

@@ -144,7 +144,7 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
         if edge.any():
             base = cost
             cost = np.empty_like(base)
-            run(ds, False, base, cost, var, edge)
+            run(ds, True, base, cost, var, edge)
             del base
         settled = np.zeros(shape[1:], bool)
         for _ in range(passes - 1):

@@ -58,8 +58,8 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
     """Criterion of every shear plane of region rows t0.., columns s0.., for each d in ``ds``.
 
     ``out`` and ``var_out`` (len(ds), nt, ns) receive the criterion and the
-    plane variance. A sample is removed (and filled) when it falls outside
-    the image, or, with ``use_claims``, when one of the up to 2×2 rays its
+    plane variance. With ``use_claims``, a sample is removed (and filled) when
+    it falls outside the image, or one of the up to 2×2 rays its
     interpolation centres on has a claim above d + half_step; a plane that loses nothing, or keeps fewer than
     ``min_visible`` of its rays, takes ``base`` (when ``use_base``) or its
     unmasked criterion. Points whose ``need`` is False take ``base`` at once.
@@ -86,27 +86,7 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                     var_out[k, a, b] = math.nan
                     continue
                 removed = 0
-                if not use_claims:
-                    # Only samples leaving the image are removed; the extreme views decide.
-                    ta = t + d * vc
-                    tb = t + d * (vc - nv + 1)
-                    sa = s + d * uc
-                    sb = s + d * (uc - nu + 1)
-                    if min(ta, tb) >= 0.0 and max(ta, tb) <= h - 1.0 and min(sa, sb) >= 0.0 \
-                            and max(sa, sb) <= w - 1.0:
-                        if use_base:
-                            out[k, a, b] = base[k, a, b]
-                            var_out[k, a, b] = math.nan
-                            continue
-                    else:
-                        for v in range(nv):
-                            pt = t + d * (vc - v)
-                            for u in range(nu):
-                                ps = s + d * (uc - u)
-                                i = v * nu + u
-                                vis[i] = 0.0 <= pt <= h - 1.0 and 0.0 <= ps <= w - 1.0
-                                removed += not vis[i]
-                else:
+                if use_claims:
                     for v in range(nv):
                         pt = t + d * (vc - v)
                         rt0 = int(math.floor(pt))

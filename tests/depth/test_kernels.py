@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from stages.depth.conversion import depth_to_disparity, disparity_to_depth, focal_length_from_fov
-from stages.depth.epi import sample_plane, shear_volume
+from stages.depth.epi import shear_volume
 from stages.depth.grey import principal_axis, to_grey
 from stages.depth.occlusion import claim_rays, fill_holes, no_claims
 from tests.depth.synthetic import plane_lf
@@ -29,8 +29,11 @@ def test_sample_plane_matches_reference_shear():
     rng = np.random.default_rng(0)
     grey = rng.random((3, 3, 20, 20)).astype(np.float32)
     ref = shear_volume(grey, -0.8)
+    from stages.depth.sweep import _sample, _taps
     x = np.empty(9)
-    sample_plane(grey, 0, 0, 10, 9, -0.8, 1.0, 1.0, x)
+    toff, twts = _taps(-0.8, 1.0, 3)
+    soff, swts = _taps(-0.8, 1.0, 3)
+    _sample(grey, 10, 9, toff, twts, soff, swts, x)
     np.testing.assert_allclose(x, ref[:, :, 10, 9].ravel(), rtol=1e-5)
 
 
