@@ -7,7 +7,7 @@ client do not share a GIL), then times, each on its own link:
 * the baseline, the sequential method: :meth:`ToFCamera.read_frame` on a
   link with ``connections=1`` (header, DEPTH, AMPLITUDE, header again,
   CRC-32: 2 x 203 + 2 reads, one request in flight);
-* the same checked frame with the image reads spread over 2, 3, 4 and 6
+* the same checked frame with the image reads spread over 2, 4 and 8
   TCP connections (``ModbusLink(connections=k)``, the driver's default is 4).
 
 The configurations are timed interleaved (one frame of each per round), so
@@ -17,7 +17,7 @@ this process (as the tests and the ``acquire`` stage run it, server and
 client sharing one GIL). Prints medians, minima and quartiles: on a shared
 2-core machine the minimum is the figure least disturbed by other processes.
 
-    python tests/benchmarks/bench_modbus_frame.py [--repeat 30] [--connections 2 3 4 6]
+    python tests/benchmarks/bench_modbus_frame.py [--repeat 30] [--connections 2 4 8]
 """
 
 from __future__ import annotations
@@ -124,7 +124,7 @@ def _report(title, res, cpu, before, after):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=30)
-    ap.add_argument("--connections", type=int, nargs="+", default=[2, 3, 4, 6])
+    ap.add_argument("--connections", type=int, nargs="+", default=[2, 4, 8])
     a = ap.parse_args(argv)
     print("Modbus TCP over loopback, pymodbus 3.16; one checked ToF frame = 408 reads "
           f"(target < 60 ms); {os.cpu_count()} CPUs; repeat {a.repeat}, configurations interleaved")
