@@ -31,7 +31,7 @@ MODES = ("single-shot", "multi-shot")
 FLASH_MODES = ("adaptive", "plain", "off")
 DEVICES = ("simulated", "modbus")
 #: Parameters that do not change what a simulated capture records (left out of its capture id).
-_NOT_RECORDED = ("capture_id", "host", "port", "timeout", "retries", "backoff", "capture_timeout")
+_NOT_RECORDED = ("capture_id", "host", "port", "timeout", "retries", "backoff", "connections", "capture_timeout")
 
 
 @dataclass(frozen=True)
@@ -76,6 +76,9 @@ class Params:
         Expected scene depth (m), for the ``disparity_range`` attr.
     timeout, retries, backoff : float, int, float
         Modbus link policy (s, attempts after the first, s before the first retry, doubling).
+    connections : int
+        TCP connections used in parallel for the bulk ToF image reads (1 = one
+        request at a time through pymodbus; a device that accepts fewer gets fewer).
     capture_timeout : float
         Longest wait for one ToF or colour frame, s.
     """
@@ -107,6 +110,7 @@ class Params:
     timeout: float = 1.0
     retries: int = 3
     backoff: float = 0.05
+    connections: int = 4
     capture_timeout: float = 120.0
 
     def __post_init__(self):

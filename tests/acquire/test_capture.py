@@ -51,13 +51,14 @@ def test_bad_params_name_the_parameter():
 
 def test_capture_matches_its_plan_and_is_deterministic():
     p = dict(SMALL, grid=(1, 2))
-    a, b = _capture(**p), _capture(**p)
+    a, b = _capture(**p), _capture(**p, connections=1)   # parallel and sequential frame reads agree
     plan = STAGE.plan({}, Params(**p))
     for name, spec in plan.arrays.items():
         assert a.arrays[name].shape == spec.shape and a.arrays[name].dtype == spec.dtype
         np.testing.assert_array_equal(a.arrays[name][...], b.arrays[name][...])
     assert a.attrs["grid"] == [1, 2] and a.attrs["resolution"] == [48, 64] and a.attrs["channels"] == 3
-    assert simulated_capture_id(Params(**p)) == simulated_capture_id(Params(**p, port=1234, retries=9))
+    assert simulated_capture_id(Params(**p)) == simulated_capture_id(Params(**p, port=1234, retries=9,
+                                                                            connections=8))
     assert simulated_capture_id(Params(**p)) != simulated_capture_id(Params(**p, seed=1))
     c = _capture(**p, seed=1)
     assert not np.array_equal(a.arrays["tof_depth"][...], c.arrays["tof_depth"][...])

@@ -45,10 +45,10 @@ def connect(params, *, rig: Rig = Rig()):
         from .simulator import DeviceSimulator
 
         with DeviceSimulator(seed=params.seed, scene=params.scene, rig=rig) as sim:
-            with ModbusLink(sim.host, sim.port, policy=policy) as link:
+            with ModbusLink(sim.host, sim.port, policy=policy, connections=params.connections) as link:
                 yield link
     else:
-        with ModbusLink(params.host, int(params.port), policy=policy) as link:
+        with ModbusLink(params.host, int(params.port), policy=policy, connections=params.connections) as link:
             yield link
 
 
