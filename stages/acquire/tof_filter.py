@@ -1,13 +1,17 @@
 """Depth filtering of ToF frames: low-amplitude median, joint adaptive trilateral filter, bilateral baseline.
 
 Thesis Sect. 7.4.1. The filters work on the ToF camera's own grid
-(176 x 144 on the SwissRanger), so a plain numpy loop over the window's
-offsets is fast: every offset costs a handful of whole-frame operations.
+(176 x 144 on the SwissRanger). The window sum is one numba kernel that, row
+by row, evaluates the range weights of one window offset over the row and
+takes their exponential with :func:`exp_f32` (a vectorisable float32 exp;
+numba has no vector exp without Intel's SVML), in the order of the former
+numpy loop over offsets (same sums up to float32 rounding).
 """
 
 from __future__ import annotations
 
 import cv2
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -195,33 +199,84 @@ def _windowed(d, a, *, size, sigma_p, inv_d, inv_a):
     if not sigma_p > 0:
         raise ValueError(f"sigma_p = {sigma_p!r} must be > 0 (pixels)")
     r = size // 2
+    o = np.arange(-r, r + 1, dtype=np.float64)
+    g = np.exp(-(o[:, None] ** 2 + o[None, :] ** 2) / (2.0 * sigma_p**2)).astype(np.float32)
+    out = np.empty(d.shape, np.float32)
+    use_a = a is not None
+    _window_sum(d, a if use_a else d, inv_d, inv_a if use_a else inv_d, g, r, use_a, out)
+    return out
+
+
+# Vectorisable float32 exp (Cephes expf): x = n ln2 + r, |r| <= ln2 / 2, exp(r) by a degree-7
+# polynomial, 2^n from the exponent bits; max relative error 1e-7 (< 1 ulp) for x in [-80, 88].
+_LOG2E, _LN2_HI, _LN2_LO = np.float32(1.4426950408889634), np.float32(0.693359375), np.float32(-2.12194440e-4)
+_EXP_P = tuple(np.float32(c) for c in (1.9875691500e-4, 1.3981999507e-3, 8.3334519073e-3, 4.1665795894e-2,
+                                       1.6666665459e-1, 5.0000001201e-1))
+_EXP_FLOOR = np.float32(-80.0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def exp_f32(e, bits, x0, x1):
+    """``e[x0:x1] = exp(e[x0:x1])`` in place, float32, for inputs <= 88; ``bits`` is an int32
+    scratch array as long as ``e``.
+
+    Inputs below -80 give 0 instead of exp(x) < 1.8e-35: as a weight beside a unit weight
+    (the centre of a window) that changes no float32 sum, and it keeps the weights and their
+    products away from subnormal numbers, which cost ~100 cycles each on x86.
+    """
+    p0, p1, p2, p3, p4, p5 = _EXP_P
+    for x in range(x0, x1):
+        v0 = e[x]
+        v = max(v0, _EXP_FLOOR)
+        n = np.floor(v * _LOG2E + np.float32(0.5))
+        t = v - n * _LN2_HI - n * _LN2_LO
+        q = ((((p0 * t + p1) * t + p2) * t + p3) * t + p4) * t + p5
+        q = q * t * t + t + np.float32(1.0)
+        e[x] = q if v0 >= _EXP_FLOOR else np.float32(0.0)
+        bits[x] = (np.int32(n) + np.int32(127)) << np.int32(23)
+    scale = bits.view(np.float32)
+    for x in range(x0, x1):
+        e[x] *= scale[x]
+
+
+@numba.njit(cache=True, nogil=True)
+def _window_sum(d, a, inv_d, inv_a, g, r, use_a, out):
+    # Eq. 7.4-7.5: sum over the offsets of w = exp(inv_d (d_m - d_i)^2 + inv_a (a_m - a_i)^2) g;
+    # offsets outside the frame have no sample (the former zero-padded validity mask).
     h, w = d.shape
-    dp = np.pad(d, r, mode="edge")
-    vp = np.pad(np.ones((h, w), np.float32), r)
-    ap = np.pad(a, r, mode="edge") if a is not None else None
-    num = np.zeros((h, w), np.float32)
-    den = np.zeros((h, w), np.float32)
-    e = np.empty((h, w), np.float32)
-    tmp = np.empty((h, w), np.float32)
-    for dy in range(-r, r + 1):
-        for dx in range(-r, r + 1):
-            sl = (slice(r + dy, r + dy + h), slice(r + dx, r + dx + w))
-            di = dp[sl]
-            np.subtract(d, di, out=e)
-            np.multiply(e, e, out=e)
-            np.multiply(e, inv_d, out=e)
-            if ap is not None:
-                np.subtract(a, ap[sl], out=tmp)
-                np.multiply(tmp, tmp, out=tmp)
-                np.multiply(tmp, inv_a, out=tmp)
-                np.add(e, tmp, out=e)
-            np.exp(e, out=e)
-            np.multiply(e, vp[sl], out=e)
-            np.multiply(e, np.float32(np.exp(-(dx * dx + dy * dy) / (2.0 * sigma_p**2))), out=e)
-            np.add(den, e, out=den)
-            np.multiply(e, di, out=e)
-            np.add(num, e, out=num)
-    return num / den
+    num = np.empty(w, np.float32)
+    den = np.empty(w, np.float32)
+    e = np.empty(w, np.float32)
+    bits = np.empty(w, np.int32)
+    for y in range(h):
+        num[:] = 0.0
+        den[:] = 0.0
+        dm, am, idm, iam = d[y], a[y], inv_d[y], inv_a[y]
+        for dy in range(-r, r + 1):
+            yy = y + dy
+            if yy < 0 or yy >= h:
+                continue
+            for dx in range(-r, r + 1):
+                x0, x1 = max(0, -dx), min(w, w - dx)
+                m = x1 - x0
+                di, ai = d[yy, x0 + dx:x1 + dx], a[yy, x0 + dx:x1 + dx]
+                dc, ac, idc, iac = dm[x0:x1], am[x0:x1], idm[x0:x1], iam[x0:x1]
+                for x in range(m):
+                    t = dc[x] - di[x]
+                    v = t * t * idc[x]
+                    if use_a:
+                        s = ac[x] - ai[x]
+                        v += s * s * iac[x]
+                    e[x] = v
+                exp_f32(e, bits, 0, m)
+                gw = g[dy + r, dx + r]
+                nc, ec = num[x0:x1], den[x0:x1]
+                for x in range(m):
+                    wt = e[x] * gw
+                    ec[x] += wt
+                    nc[x] += wt * di[x]
+        for x in range(w):
+            out[y, x] = num[x] / den[x]
 
 
 def _pair(depth, amplitude):
