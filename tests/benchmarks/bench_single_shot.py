@@ -4,10 +4,15 @@ Scene: the simulator's "patches" (grey patches at 1-6 m before a dark wall),
 seen by the ToF camera of ``default_calibration()`` with the noise of
 Eq. 7.1-7.3. Prints the per-step breakdown (median of --repeat runs, after
 one warm-up run that compiles the numba kernels), the total against the
-issue's 30 ms target and the thesis's 64 ms, and as the same-run baseline
-the reprojection done by a plain numpy point splat (np.minimum.at z-buffer,
-no mesh) instead of the numba mesh rasteriser. Also checks the result: the
-reprojected depth against the depth rendered directly in the flash view.
+issue's 30 ms target and the thesis's 64 ms, and two same-run baselines:
+the former implementation of the chain (``reference_single_shot`` in
+``tests/acquire/test_flash_reference.py``: numpy JATF loop, per-weight exp,
+erode, copies), run interleaved with the current one so both see the same
+load, with the max / mean differences of its results; and the reprojection
+done by a plain numpy point splat (np.minimum.at z-buffer, no mesh). Also
+checks the result: the reprojected depth against the depth rendered
+directly in the flash view. The machine is shared: the load average is
+printed before and after, and the CPU time per run beside the wall time.
 
     python tests/benchmarks/bench_single_shot.py [--repeat 30]
 """
@@ -16,18 +21,23 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 
 from stages.acquire.calibration import default_calibration
 from stages.acquire.flash import single_shot_mask
-from stages.acquire.reproject import backproject, project, transform
+from stages.acquire.reproject import backproject, project, reproject_depth, scaled_intrinsics, transform
 from stages.acquire.tof_noise import expected_amplitude, simulate_tof
 from stages.scene import scenes
 from stages.scene.camera import PinholeCamera
 from stages.scene.render import render
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "acquire"))
+import test_flash_reference as ref  # noqa: E402  (the former chain, kept as the reference)
 
 
 def camera(calib, name):
@@ -61,7 +71,27 @@ def splat_baseline(depth, calib, shape):
     return buf.reshape(shape)
 
 
+def reference_chain(frame, calib, shape, kw):
+    """The former chain step by step: (filtered, flash depth, mask), {step: seconds}."""
+    t = [time.perf_counter()]
+    filtered = ref.reference_trilateral(ref.median_low_amplitude(frame.depth, frame.amplitude), frame.amplitude)
+    t.append(time.perf_counter())
+    K, _ = scaled_intrinsics(calib["flash"], shape)
+    meshed = np.where(frame.amplitude >= 10.0, filtered, np.nan)
+    z = reproject_depth(meshed, calib, source="tof", target="flash", out_shape=shape)
+    t.append(time.perf_counter())
+    z = ref.reference_edge_diffusion(z)
+    t.append(time.perf_counter())
+    mask, _ = ref.reference_mask(z, K, d_off=kw["d_off"], d_sub=kw["d_sub"], i_sub=kw["i_sub"],
+                                 dist=calib["flash"].dist)
+    t.append(time.perf_counter())
+    steps = dict(zip(("filter", "reproject", "edge_diffusion", "mask"), np.diff(t)))
+    steps["total"] = t[-1] - t[0]
+    return (filtered, z, mask), steps
+
+
 def main(repeat=30):
+    load0 = os.getloadavg()
     calib = default_calibration()
     scene = scenes.get("patches")
     frame = tof_frame(calib, scene)
@@ -72,21 +102,38 @@ def main(repeat=30):
         t0 = time.perf_counter()
         single_shot_mask(frame.depth, frame.amplitude, calib, **kw)
         first = time.perf_counter() - t0
-        runs, cpu = [], []
-        for _ in range(repeat):
+        old, _ = reference_chain(frame, calib, shape, kw)
+        runs, cpu, ref_t, ref_cpu = [], [], [], []
+        for _ in range(repeat):  # interleaved: the current chain, then the former one
             c0 = time.process_time()
             runs.append(single_shot_mask(frame.depth, frame.amplitude, calib, **kw))
-            cpu.append(time.process_time() - c0)
+            c1 = time.process_time()
+            ref_t.append(reference_chain(frame, calib, shape, kw)[1])
+            ref_cpu.append(time.process_time() - c1)
+            cpu.append(c1 - c0)
+    load1 = os.getloadavg()
     steps = list(runs[0].timings)
     med = {k: 1e3 * np.median([r.timings[k] for r in runs]) for k in steps}
+    med_ref = {k: 1e3 * np.median([r[k] for r in ref_t]) for k in steps}
     print(f"single-shot chain, ToF {frame.depth.shape[1]}x{frame.depth.shape[0]} -> mask {shape[1]}x{shape[0]}, "
           f"median of {repeat} runs (first run incl. numba load/compile: {1e3 * first:.0f} ms)")
+    print(f"load average (1, 5, 15 min) before {load0[0]:.1f} {load0[1]:.1f} {load0[2]:.1f}, "
+          f"after {load1[0]:.1f} {load1[1]:.1f} {load1[2]:.1f} (2 shared cores)")
+    print(f"  {'step':15s} {'now':>9s} {'former':>9s}  (wall, median; former = same-run baseline, interleaved)")
     for k in steps:
-        print(f"  {k:15s} {med[k]:7.2f} ms")
+        print(f"  {k:15s} {med[k]:6.2f} ms {med_ref[k]:6.2f} ms")
     print(f"  total min {1e3 * min(r.timings['total'] for r in runs):.2f} ms, "
           f"max {1e3 * max(r.timings['total'] for r in runs):.2f} ms; CPU time of this process per run: "
-          f"median {1e3 * np.median(cpu):.2f} ms, min {1e3 * min(cpu):.2f} ms (all threads; wall time above "
-          f"includes waiting for the shared cores: load average {os.getloadavg()[0]:.1f})")
+          f"median {1e3 * np.median(cpu):.2f} ms, min {1e3 * min(cpu):.2f} ms (former: median "
+          f"{1e3 * np.median(ref_cpu):.2f} ms, min {1e3 * min(ref_cpu):.2f} ms; all threads; wall time above "
+          f"includes waiting for the shared cores)")
+    new = runs[0]
+    fin = np.isfinite(old[1])
+    dz = np.abs(new.flash_depth[fin] / old[1][fin] - 1)
+    dm = np.abs(new.mask - old[2])
+    print(f"difference to the former path: filtered depth max {np.abs(new.filtered_depth - old[0]).max():.2g} m; "
+          f"flash depth same coverage {np.array_equal(np.isfinite(new.flash_depth), fin)}, max |rel| "
+          f"{dz.max():.2g}, mean {dz.mean():.2g}; mask max {dm.max():.2g}, mean {dm.mean():.2g}")
     res = runs[0]
     ts = []
     for _ in range(max(repeat // 3, 3)):
