@@ -228,10 +228,58 @@ def reproject_depth(depth, calib, *, source: str = "tof", target: str = "flash",
     """
     src, dst = calib[source], calib[target]
     K, shape = scaled_intrinsics(dst, out_shape)
-    pts = backproject(depth, src.K, src.dist)
+    depth = np.ascontiguousarray(depth, np.float32)
+    if depth.ndim != 2:
+        raise ValueError(f"depth must be a 2-D map (h, w), got shape {depth.shape}")
     R, t = calib.relative(source, target)
-    u, v, z = project(transform(pts, R, t), K, dst.dist)
-    return rasterize_depth(u, v, z, shape)
+    # backproject -> transform -> project in one float32 pass (the same formulas as those functions)
+    xy = _rays32(src.K, src.dist, depth.shape)
+    d = np.zeros(5) if dst.dist is None else np.asarray(dst.dist, np.float64).ravel()[:5]
+    u, v, z = (np.empty(depth.shape, np.float32) for _ in range(3))
+    _project_grid(depth, xy, np.asarray(R, np.float32), np.asarray(t, np.float32).ravel(),
+                  np.asarray(K, np.float32), d.astype(np.float32), bool(np.any(d)), u, v, z)
+    out = np.full((int(shape[0]), int(shape[1])), np.inf, np.float32)
+    _raster(u, v, z, out)
+    return out
+
+
+def _rays32(K, dist, shape):
+    K = np.asarray(K, np.float64)
+    d = np.zeros(5) if dist is None else np.asarray(dist, np.float64).ravel()
+    return _rays32_cached(K.tobytes(), d.tobytes(), (int(shape[0]), int(shape[1])))
+
+
+@functools.lru_cache(maxsize=16)
+def _rays32_cached(k_bytes, d_bytes, shape):
+    xy = np.ascontiguousarray(_rays(k_bytes, d_bytes, shape), np.float32)
+    xy.setflags(write=False)
+    return xy
+
+
+@numba.njit(cache=True, nogil=True)
+def _project_grid(depth, xy, R, t, K, dist, distorted, u, v, z):
+    h, w = depth.shape
+    k1, k2, p1, p2, k3 = dist[0], dist[1], dist[2], dist[3], dist[4]
+    nan = np.float32(np.nan)
+    for i in range(h):
+        for j in range(w):
+            zs = depth[i, j]
+            px, py = xy[i, j, 0] * zs, xy[i, j, 1] * zs
+            X = R[0, 0] * px + R[0, 1] * py + R[0, 2] * zs + t[0]
+            Y = R[1, 0] * px + R[1, 1] * py + R[1, 2] * zs + t[1]
+            Z = R[2, 0] * px + R[2, 1] * py + R[2, 2] * zs + t[2]
+            z[i, j] = Z
+            if Z > 0:
+                x, y = X / Z, Y / Z
+            else:
+                x, y = nan, nan
+            if distorted:
+                r2 = x * x + y * y
+                radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3))
+                x, y = (x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+                        y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y)
+            u[i, j] = K[0, 0] * x + K[0, 1] * y + K[0, 2]
+            v[i, j] = K[1, 1] * y + K[1, 2]
 
 
 def scaled_intrinsics(device, out_shape=None):

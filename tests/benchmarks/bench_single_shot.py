@@ -25,6 +25,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -104,10 +105,15 @@ def main(repeat=30):
         first = time.perf_counter() - t0
         old, _ = reference_chain(frame, calib, shape, kw)
         runs, cpu, ref_t, ref_cpu = [], [], [], []
-        for _ in range(repeat):  # interleaved: the current chain, then the former one
+        for i in range(repeat):  # interleaved: the current chain, then the former one
             c0 = time.process_time()
-            runs.append(single_shot_mask(frame.depth, frame.amplitude, calib, **kw))
+            res = single_shot_mask(frame.depth, frame.amplitude, calib, **kw)
             c1 = time.process_time()
+            # keep the first result, then only the timings: a flash loop drops each mask once the LCD has
+            # it, so its arrays' memory is reused; holding every run's 6 MB of maps instead would add
+            # first-touch page faults (~1-2 ms a run on this machine) that the loop does not have
+            runs.append(res if i == 0 else SimpleNamespace(timings=res.timings))
+            del res
             ref_t.append(reference_chain(frame, calib, shape, kw)[1])
             ref_cpu.append(time.process_time() - c1)
             cpu.append(c1 - c0)
