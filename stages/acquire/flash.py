@@ -227,7 +227,8 @@ def _fill_holes(d, out):
     flat = out.ravel()
     expo, low = np.int32(0x7F800000), np.int32(-0x7F800001)  # -0x7f800001: the key of -inf
     key = low
-    for b in bits:
+    for i in range(bits.size):
+        b = bits[i]
         k = b if b >= 0 else b ^ np.int32(0x7FFFFFFF)
         key = max(key, k if (b & expo) != expo else low)
     far = np.array([key if key >= 0 else key ^ np.int32(0x7FFFFFFF)], np.int32).view(np.float32)[0]

@@ -255,3 +255,18 @@ def test_single_shot_chain_matches_the_former_path():
     fin = np.isfinite(z)
     np.testing.assert_allclose(res.flash_depth[fin], z[fin], rtol=2e-5)
     np.testing.assert_allclose(res.mask, mask, rtol=0, atol=2e-5)
+
+
+def test_hole_filling_on_float_bits_matches_the_former_loop():
+    # holes are inf, -inf and nan; the farthest finite depth may be negative (all-negative input)
+    from stages.acquire.flash import _fill_holes
+    rng = np.random.default_rng(5)
+    for d in (rng.uniform(0.5, 6.0, (37, 53)), rng.uniform(-6.0, -0.5, (37, 53))):
+        d = d.astype(np.float32)
+        d.ravel()[rng.choice(d.size, 200, replace=False)] = rng.choice([np.inf, -np.inf, np.nan], 200)
+        new, old = np.empty_like(d), np.empty_like(d)
+        far = _fill_holes(d, new)
+        _ref_fill_holes(d, old)
+        np.testing.assert_array_equal(new, old)
+        assert far == np.max(d[np.isfinite(d)])
+    assert _fill_holes(np.full((3, 3), np.nan, np.float32), np.empty((3, 3), np.float32)) == -np.inf
