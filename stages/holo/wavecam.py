@@ -21,12 +21,16 @@ import math
 import numba
 import numpy as np
 import scipy.fft
-from scipy.ndimage import uniform_filter1d
+from scipy.ndimage import map_coordinates, uniform_filter1d
 
+from stages.optics.cache import TransferCache
 from stages.optics.camera import aperture_mask, apodization as cosine_window, thin_lens
 
 APERTURE_SHAPES = ("circular", "rectangular")
 APODIZATIONS = ("cosine", "none")
+#: Pupils of recent cameras (the views of one workflow share lens and aperture): 128 MiB holds
+#: three wavelengths of a 4096-sample aperture.
+PUPIL_CACHE = TransferCache(max_bytes=128 * 2**20)
 #: Widest pixel box (spectrum bins) integrated per pixel; wider boxes filter the whole spectrum.
 _MAX_PIXEL_TAPS = 5
 
@@ -58,7 +62,17 @@ def pupil(n, *, pitch, wavelength, focal_length, aperture, shape="circular", apo
         (min(i, n - i), min(j, n - j)) (:func:`apply_pupil`).
     w2 : float
         Σ w² over the full (n, n) grid (for the radiometry).
+
+    Notes
+    -----
+    Cached (:data:`PUPIL_CACHE`, read-only arrays): rendering many views with one lens setting
+    builds the pupil once per wavelength.
     """
+    key = (int(n), float(pitch), float(wavelength), float(focal_length), float(aperture), shape, apodization)
+    return PUPIL_CACHE.get(key, lambda: _pupil(*key))
+
+
+def _pupil(n, pitch, wavelength, focal_length, aperture, shape, apodization):
     h = n // 2
     q = h + 1
     x0 = (h - q // 2) * pitch   # quadrant sample i at x = (i - h) pitch
@@ -118,9 +132,11 @@ def box_kernel(width):
 @numba.njit(parallel=True, cache=True)
 def _sample_boxed(spec, shift, rows, cols, box, out):
     # out[p] = bilinear sample at (rows[p], cols[p]) of B * |S|^2, S[k] = spec[(k + shift) % size],
-    # B the separable box, zero outside the spectrum (and 0 for samples outside it).
+    # B the separable box, zero outside the spectrum (and 0 for samples outside it). Box and
+    # bilinear weights combine into one separable kernel of box.size + 1 taps per axis.
     size = spec.shape[0]
-    hb = box.size // 2
+    nb = box.size
+    hb = nb // 2
     for p in numba.prange(rows.size):
         r, c = rows[p], cols[p]
         if not (r >= 0 and r <= size - 1 and c >= 0 and c <= size - 1):
@@ -129,28 +145,26 @@ def _sample_boxed(spec, shift, rows, cols, box, out):
         r0, c0 = int(math.floor(r)), int(math.floor(c))
         fr, fc = r - r0, c - c0
         acc = 0.0
-        for dr in range(2):
-            wr = fr if dr else 1 - fr
-            if wr == 0 or r0 + dr > size - 1:
+        for a in range(nb + 1):
+            y = r0 - hb + a
+            if y < 0 or y >= size:
                 continue
-            for dc in range(2):
-                wc = fc if dc else 1 - fc
-                if wc == 0 or c0 + dc > size - 1:
+            wa = ((1 - fr) * box[a] if a < nb else 0.0) + (fr * box[a - 1] if a > 0 else 0.0)
+            ys = y + shift
+            if ys >= size:
+                ys -= size
+            t = 0.0
+            for b in range(nb + 1):
+                x = c0 - hb + b
+                if x < 0 or x >= size:
                     continue
-                s = 0.0
-                for a in range(box.size):
-                    y = r0 + dr + a - hb
-                    if y < 0 or y >= size:
-                        continue
-                    ys = (y + shift) % size
-                    t = 0.0
-                    for b in range(box.size):
-                        x = c0 + dc + b - hb
-                        if x >= 0 and x < size:
-                            v = spec[ys, (x + shift) % size]
-                            t += box[b] * (v.real * v.real + v.imag * v.imag)
-                    s += box[a] * t
-                acc += wr * wc * s
+                wb = ((1 - fc) * box[b] if b < nb else 0.0) + (fc * box[b - 1] if b > 0 else 0.0)
+                xs = x + shift
+                if xs >= size:
+                    xs -= size
+                v = spec[ys, xs]
+                t += wb * (v.real * v.real + v.imag * v.imag)
+            acc += wa * t
         out[p] = acc
 
 
@@ -175,9 +189,9 @@ def pixel_samples(spec, *, pitch, wavelength, alpha, beta, width):
     else:
         # Wide boxes: a running mean over the whole centred intensity (O(1) per bin).
         inten = scipy.fft.fftshift(spec.real ** 2 + spec.imag ** 2)
-        inten = uniform_filter1d(uniform_filter1d(inten, box.size, axis=0, mode="constant"), box.size, axis=1,
-                                 mode="constant")
-        _sample_boxed(inten, 0, rows, cols, np.ones(1), out)
+        for axis in (0, 1):
+            inten = uniform_filter1d(inten, box.size, axis=axis, mode="constant")
+        out = map_coordinates(inten, np.stack([rows, cols]), order=1, mode="constant")
     return out.reshape(alpha.shape)
 
 

@@ -7,7 +7,9 @@ depend on the content), pitch b/2048 with b = 1 cm as in bench_hologram_scale.py
 wavelength (633 nm), the whole 4096^2 as aperture, f_px 1 % above the shortest focal length
 the pitch allows at 1024^2 pixels. Timed: ``run_plan(render.STAGE, ...)`` for a camera on the
 hologram plane (target < 1 s) and 10 cm in front of it, best of ``--repeat`` after one warm-up
-run (numba compilation, FFT plans). Baseline of the same run: one scipy.fft complex64 FFT pair
+run (numba compilation), cold (the transfer-function and pupil caches emptied before each run:
+a camera with a new lens setting or distance) and warm (the same camera again: both cached).
+Baseline of the same run: one scipy.fft complex64 FFT pair
 (fft2 + ifft2) of the same 4096^2 size on 2 workers. The load average is printed beside the
 figures (the machine is shared).
 """
@@ -25,14 +27,23 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
 
 from stages import render  # noqa: E402
 from stages.contract import NodeView, run_plan  # noqa: E402
+from stages.holo.wavecam import PUPIL_CACHE  # noqa: E402
+from stages.optics.cache import TRANSFER_CACHE  # noqa: E402
 
 WAVELENGTH = 633e-9
 PITCH = 0.01 / 2048
 
 
-def best_of(fn, repeat):
+def clear_caches():
+    TRANSFER_CACHE.clear()
+    PUPIL_CACHE.clear()
+
+
+def best_of(fn, repeat, before=None):
     times = []
     for _ in range(repeat):
+        if before:
+            before()
         t = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t)
@@ -61,14 +72,16 @@ def main():
     print(f"hologram {n}^2 complex64, pitch {PITCH * 1e6:.3f} um, lambda {WAVELENGTH * 1e9:.0f} nm, "
           f"aperture {n} samples, view {res}^2, f_px {f_px:.0f}")
     print(f"baseline: scipy.fft fft2 + ifft2 pair, {n}^2 complex64, 2 workers: {fft:.3f} s")
-    print("| camera | render time (s) | / FFT pair |")
-    print("|---|---|---|")
+    print("| camera | cold (s) | warm (s) | cold / FFT pair |")
+    print("|---|---|---|---|")
     for z in (0.0, 0.1):
         p = render.Params(position=(0.0, 0.0, z), resolution=(res, res), focal_length_px=f_px,
                           aperture=n * PITCH, focus_distance=2.2 + z)
         run_plan(render.STAGE, {"hologram": node}, p)  # warm-up
-        t = best_of(lambda: run_plan(render.STAGE, {"hologram": node}, p), args.repeat)
-        print(f"| {'on the hologram plane' if z == 0 else '10 cm in front'} | {t:.3f} | {t / fft:.1f} |")
+        cold = best_of(lambda: run_plan(render.STAGE, {"hologram": node}, p), args.repeat, clear_caches)
+        warm = best_of(lambda: run_plan(render.STAGE, {"hologram": node}, p), args.repeat)
+        print(f"| {'on the hologram plane' if z == 0 else '10 cm in front'} | {cold:.3f} | {warm:.3f} | "
+              f"{cold / fft:.1f} |")
     print(f"# load average {' '.join(f'{x:.1f}' for x in os.getloadavg())} after")
 
 
