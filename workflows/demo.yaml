@@ -30,7 +30,6 @@ stages:
       baseline: 5 cm
       focus_distance: 2 m
       depth_range: [1 m, 4 m]
-      I_sub: 200
       seed: 0
     exports:
       - {array: lightfield, select: [2, 2], to: out/demo/capture_centre.png}

@@ -1,0 +1,61 @@
+"""The shipped workflows: every one validates, and the demo and depth workflows really run."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pipeline
+from pipeline.workflow import load
+from stages.acquire.lightfield import read_hci, write_hci
+from stages.imageio import read_image, read_pfm
+from stages.scene import default_setup, render_lightfield, scenes
+
+ROOT = Path(__file__).resolve().parent.parent
+WORKFLOWS = sorted((ROOT / "workflows").glob("*.yaml"))
+
+
+def test_the_workflows_are_there():
+    assert {"demo.yaml", "depth.yaml", "hologram.yaml"} <= {p.name for p in WORKFLOWS}
+
+
+@pytest.mark.parametrize("path", WORKFLOWS, ids=lambda p: p.name)
+def test_every_workflow_validates(path):
+    wf = load(path)
+    assert wf.stages, path
+
+
+def test_demo_runs_end_to_end_and_writes_images(tmp_path, monkeypatch):
+    # The demo as shipped, shrunk only in size so the test stays quick (the README's command
+    # runs it at full size); a second run computes nothing.
+    monkeypatch.chdir(tmp_path)
+    small = ["capture.grid=[3, 3]", "capture.resolution=[24, 24]", "capture.focal_length_px=21",
+             "view_centre.view=[1, 1]", "view_novel.view=[0.5, 1.5]"]
+    run = pipeline.run(ROOT / "workflows" / "demo.yaml", overrides=small, progress=False)
+    for name in ("capture_centre.png", "flash_mask.png", "disparity_centre.png", "hologram_phase.png",
+                 "render_centre.png", "render_novel.png", "inverse_centre.png"):
+        image = read_image(tmp_path / "out" / "demo" / name)
+        assert image.size and np.isfinite(image).all() and image.max() > 0, name
+    back = read_hci(tmp_path / "out" / "demo" / "inverse_lightfield")
+    assert back.lightfield.shape[:2] == (3, 3)
+    again = pipeline.run(ROOT / "workflows" / "demo.yaml", overrides=small, progress=False)
+    assert sum(again.computed_tiles.values()) == 0
+    assert again["view_novel"].key == run["view_novel"].key
+
+
+def test_depth_workflow_reads_an_hci_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    scene = scenes.get("two_planes")
+    baseline, f_px, z_f = default_setup(scene, (32, 32))
+    lfr = render_lightfield(scene, grid=(9, 9), baseline=baseline, focal_length_px=f_px,
+                            resolution=(32, 32), focus_distance=z_f, supersample=2)
+    write_hci(tmp_path / "lightfield", lfr.lightfield, lfr.attrs)
+    pipeline.run(ROOT / "workflows" / "depth.yaml", overrides=["depth.steps=32"], progress=False)
+    disparity = read_pfm(tmp_path / "out" / "depth" / "disparity_centre.pfm")
+    truth = lfr.disparity[4, 4]
+    inner = (slice(4, -4), slice(4, -4))
+    # two textured planes at +-1.8 px (8-bit sRGB views): the median pixel is within 0.05 px and
+    # most are within 0.1 px (the misses sit at the occlusion edge, a wide band at 32 x 32)
+    error = np.abs(disparity[inner] - truth[inner])
+    assert np.ptp(truth) > 3.0
+    assert np.median(error) < 0.05 and np.mean(error < 0.1) > 0.6
