@@ -259,7 +259,7 @@ def test_single_shot_chain_matches_the_former_path():
 
 def test_hole_filling_on_float_bits_matches_the_former_loop():
     # holes are inf, -inf and nan; the farthest finite depth may be negative (all-negative input)
-    from stages.acquire.flash import _fill_holes
+    from stages.acquire.edge_diffusion import _fill_holes
     rng = np.random.default_rng(5)
     for d in (rng.uniform(0.5, 6.0, (37, 53)), rng.uniform(-6.0, -0.5, (37, 53))):
         d = d.astype(np.float32)
