@@ -126,7 +126,7 @@ def _fill_holes(d, out):
     return far
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_h, inP, idx):
     # inP: all False on entry and on return; idx: int32 scratch of H * W
     H, W = src.shape
@@ -167,8 +167,11 @@ def _diffuse(orig, src, out, edges, dx, dy, width_mm, max_shift, sigma_s, sigma_
         inP[py_list[k], px_list[k]] = False
 
 
-# fastmath without "nnan"/"ninf": inf marks pixels without depth
-@numba.njit(cache=True, nogil=True, fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+# fastmath without "nnan"/"ninf": inf marks pixels without depth. error_model="numpy" (here and in the
+# other single-shot kernels): no zero-division check per division (none can divide by zero: den holds the
+# weight of the window's shallowest pixel, e^0 g > 0), which lets the loops vectorise
+@numba.njit(cache=True, nogil=True, error_model="numpy",
+            fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
 def _eq_7_8(orig, src, py_list, px_list, r, sigma_s, sigma_h, out):
     # Eq. 7.8 on P: d_imin the window's shallowest depth (cv2.erode with a replicated border picks
     # the same minimum as the window clipped to the image), weights g h_p; the window is gathered

@@ -176,7 +176,7 @@ def _compensation(flash_depth, K, *, d_off, d_sub, i_sub, i_max, dist, want_dist
     return mask, (d if want_distance else None), float(far)
 
 
-@numba.njit(cache=True, nogil=True, fastmath={"nsz", "contract"})
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"nsz", "contract"})
 def _mask(z, lengths, out, dist, d_off, scale, fallback):
     # min(f_c(d), I_max) / I_max of Eq. 7.9-7.10 (the formula of depth_compensation), d = z |ray|;
     # returns the largest finite d. Branch-free so that it vectorises: a non-finite d gets the

@@ -154,7 +154,7 @@ def rasterize_depth(u, v, z, out_shape) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _raster(u, v, z, out):
     h, w = u.shape
     H, W = out.shape
@@ -169,7 +169,7 @@ def _raster(u, v, z, out):
                           u[c0, c1], v[c0, c1], z[c0, c1], out, H, W)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always", error_model="numpy")
 def _triangle(xa, ya, za, xb, yb, zb, xc, yc, zc, out, H, W):
     if not (za > 0 and zb > 0 and zc > 0):
         return
@@ -256,7 +256,7 @@ def _rays32_cached(k_bytes, d_bytes, shape):
     return xy
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _project_grid(depth, xy, R, t, K, dist, distorted, u, v, z):
     h, w = depth.shape
     k1, k2, p1, p2, k3 = dist[0], dist[1], dist[2], dist[3], dist[4]

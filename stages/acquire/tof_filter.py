@@ -239,7 +239,7 @@ def exp_f32(e, bits, x0, x1):
         e[x] *= scale[x]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _window_sum(d, a, inv_d, inv_a, g, r, use_a, out):
     # Eq. 7.4-7.5: sum over the offsets of w = exp(inv_d (d_m - d_i)^2 + inv_a (a_m - a_i)^2) g;
     # offsets outside the frame have no sample (the former zero-padded validity mask).
