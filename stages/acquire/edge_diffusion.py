@@ -60,6 +60,14 @@ def shallow_edge_diffusion(depth, *, edge_threshold: float = 0.1, width: float =
     On P, d_m = sum_i d_i g(|m - i|) h_p(|d_imin - d_i|) / k_c over the
     (2 max_shift + 1)^2 window, d_imin its shallowest depth, then min(d_m, d)
     so that no depth grows.
+
+    Cost (1024 x 768, ~20 000 pixels in P): Eq. 7.8 is evaluated on P only,
+    each window's weights at once with a vectorised float32 exp
+    (:func:`stages.acquire.tof_filter.exp_f32`); weights below e^-30 are
+    dropped. Scratch maps are kept per thread between calls (``_scratch``).
+    Against the former per-weight ``math.exp`` kernel with ``cv2.erode`` for
+    d_imin, results agree to float32 rounding
+    (``tests/acquire/test_flash_reference.py``).
     """
     d = np.ascontiguousarray(depth, np.float32)
     if d.ndim != 2:
