@@ -16,7 +16,7 @@ import pytest
 
 from stages.acquire.calibration import default_calibration
 from stages.acquire.flash import shallow_edge_diffusion, single_shot_mask
-from stages.acquire.reproject import ray_lengths, reproject_depth, scaled_intrinsics
+from stages.acquire.reproject import backproject, project, rasterize_depth, ray_lengths, scaled_intrinsics, transform
 from stages.acquire.tof_filter import (bilateral_filter, median_low_amplitude, sigma_a, sigma_d,
                                        trilateral_filter)
 
@@ -184,13 +184,25 @@ def _ref_mask(z, lengths, out, dist, d_off, scale, fallback):
     return far
 
 
+def reference_reproject(depth, calib, shape):
+    """The former reprojection: numpy backproject -> transform -> project, then the z-buffer raster.
+
+    The raster kernel is the current one (its output is bit-identical to the former; only numba's
+    zero-division checks were dropped).
+    """
+    src, dst = calib["tof"], calib["flash"]
+    K, shape = scaled_intrinsics(dst, shape)
+    R, t = calib.relative("tof", "flash")
+    u, v, z = project(transform(backproject(depth, src.K, src.dist), R, t), K, dst.dist)
+    return rasterize_depth(u, v, z, shape)
+
+
 def reference_single_shot(tof_depth, tof_amplitude, calib, *, d_off, i_sub, d_sub, out_shape, min_amplitude=10.0):
     """The former chain with default filter and diffusion parameters: (filtered, flash depth, mask)."""
     filtered = reference_trilateral(median_low_amplitude(tof_depth, tof_amplitude), tof_amplitude)
     K, shape = scaled_intrinsics(calib["flash"], out_shape)
     meshed = np.where(np.asarray(tof_amplitude) >= min_amplitude, filtered, np.nan)
-    z = reproject_depth(meshed, calib, source="tof", target="flash", out_shape=shape)
-    z = reference_edge_diffusion(z)
+    z = reference_edge_diffusion(reference_reproject(meshed, calib, shape))
     mask, _ = reference_mask(z, K, d_off=d_off, d_sub=d_sub, i_sub=i_sub, dist=calib["flash"].dist)
     return filtered, z, mask
 

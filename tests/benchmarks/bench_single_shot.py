@@ -6,8 +6,8 @@ Eq. 7.1-7.3. Prints the per-step breakdown (median of --repeat runs, after
 one warm-up run that compiles the numba kernels), the total against the
 issue's 30 ms target and the thesis's 64 ms, and two same-run baselines:
 the former implementation of the chain (``reference_single_shot`` in
-``tests/acquire/test_flash_reference.py``: numpy JATF loop, per-weight exp,
-erode, copies), run interleaved with the current one so both see the same
+``tests/acquire/test_flash_reference.py``: numpy JATF loop, numpy
+reprojection geometry, per-weight exp, erode, copies), run interleaved with the current one so both see the same
 load, with the max / mean differences of its results; and the reprojection
 done by a plain numpy point splat (np.minimum.at z-buffer, no mesh). Also
 checks the result: the reprojected depth against the depth rendered
@@ -31,7 +31,7 @@ import numpy as np
 
 from stages.acquire.calibration import default_calibration
 from stages.acquire.flash import single_shot_mask
-from stages.acquire.reproject import backproject, project, reproject_depth, scaled_intrinsics, transform
+from stages.acquire.reproject import backproject, project, scaled_intrinsics, transform
 from stages.acquire.tof_noise import expected_amplitude, simulate_tof
 from stages.scene import scenes
 from stages.scene.camera import PinholeCamera
@@ -79,7 +79,7 @@ def reference_chain(frame, calib, shape, kw):
     t.append(time.perf_counter())
     K, _ = scaled_intrinsics(calib["flash"], shape)
     meshed = np.where(frame.amplitude >= 10.0, filtered, np.nan)
-    z = reproject_depth(meshed, calib, source="tof", target="flash", out_shape=shape)
+    z = ref.reference_reproject(meshed, calib, shape)
     t.append(time.perf_counter())
     z = ref.reference_edge_diffusion(z)
     t.append(time.perf_counter())
