@@ -213,12 +213,14 @@ def render_image(node, arr, is_real, cam, params):
             def read(rows, cols, k=k, c=c, lam=lam):
                 index = (k, c) if len(lead) == 2 else ((c,) if len(lead) == 1 else ())
                 block = np.asarray(arr[index + (rows, cols)])
+                if block.base is not None:   # a view of the caller's array: the image formation overwrites it
+                    block = block.copy()
                 if is_real:
                     block = reconstruct(block, attrs=attrs, wavelength=lam, rows=rows, cols=cols, shape=shape)
                 return block
             field = aperture_field(read, shape, pitch, lam, cam.pose, n, sin_max)
             images[k, c] = form_image(field, quadrant, w2, pitch=pitch, wavelength=lam, alpha=alpha, beta=beta,
-                                      focal_length_px=f_px, solid_angle=solid)
+                                      focal_length_px=f_px, solid_angle=solid, overwrite=True)
     sets = int(attrs.get("sets", 1))
     iterations = int(attrs.get("iterations", n_k // sets if sets else 1))
     if sets * iterations != n_k:

@@ -17,6 +17,8 @@ spectrum intensity over the pixel (box of 1/f_px), not point samples.
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 
 import numba
 import numpy as np
@@ -78,10 +80,14 @@ def _pupil(n, pitch, wavelength, focal_length, aperture, shape, apodization):
     x0 = (h - q // 2) * pitch   # quadrant sample i at x = (i - h) pitch
     centre = (x0, x0)
     if apodization == "cosine":
-        w = cosine_window((q, q), pitch=pitch, size=aperture, aperture=shape, center=centre)
+        window = partial(cosine_window, (q, q), pitch=pitch, size=aperture, aperture=shape, center=centre)
     else:
-        w = aperture_mask((q, q), pitch=pitch, size=aperture, kind=shape, center=centre)
-    lens = thin_lens((q, q), pitch=pitch, wavelength=wavelength, focal_length=focal_length, center=centre)
+        window = partial(aperture_mask, (q, q), pitch=pitch, size=aperture, kind=shape, center=centre)
+    # numpy releases the GIL: window and lens side by side on two cores.
+    with ThreadPoolExecutor(2) as pool:
+        w = pool.submit(window)
+        lens = thin_lens((q, q), pitch=pitch, wavelength=wavelength, focal_length=focal_length, center=centre)
+        w = w.result()
     mult = np.full(q, 2.0)
     mult[0] = mult[h] = 1.0
     w2 = float(mult @ (w.astype(np.float64) ** 2) @ mult)
@@ -98,11 +104,20 @@ def _apply_pupil(field, quadrant, out):
             out[i, j] = field[i, j] * quadrant[qi, min(j, n - j)]
 
 
-def apply_pupil(field, quadrant, *, size=None):
-    """field · pupil (full grid from :func:`pupil`'s quadrant), zero-padded to (size, size) at the end."""
+def apply_pupil(field, quadrant, *, size=None, overwrite=False):
+    """field · pupil (full grid from :func:`pupil`'s quadrant), zero-padded to (size, size) at the end.
+
+    ``overwrite=True`` allows the product to be written into ``field`` (complex64, contiguous,
+    no padding), saving a field-sized allocation.
+    """
     n = field.shape[0]
     size = n if size is None else size
-    out = np.empty((size, size), np.complex64) if size == n else np.zeros((size, size), np.complex64)
+    if size == n and overwrite and field.dtype == np.complex64 and field.flags.c_contiguous:
+        out = field
+    elif size == n:
+        out = np.empty((size, size), np.complex64)
+    else:
+        out = np.zeros((size, size), np.complex64)
     _apply_pupil(np.ascontiguousarray(field, np.complex64), quadrant, out)
     return out
 
@@ -129,41 +144,42 @@ def box_kernel(width):
     return weights / weights.sum()
 
 
+@numba.njit(inline="always")
+def _tap(box, a, frac, index, size, shift):
+    """Weight of tap ``a`` of a box convolved with the bilinear pair (1 - frac, frac); the shifted
+    spectrum index of bin ``index`` (-1 outside the spectrum)."""
+    nb = box.size
+    w = ((1 - frac) * box[a] if a < nb else 0.0) + (frac * box[a - 1] if a > 0 else 0.0)
+    if index < 0 or index >= size:
+        return w, -1
+    index += shift
+    return w, index - size if index >= size else index
+
+
 @numba.njit(parallel=True, cache=True)
 def _sample_boxed(spec, shift, rows, cols, box, out):
     # out[p] = bilinear sample at (rows[p], cols[p]) of B * |S|^2, S[k] = spec[(k + shift) % size],
     # B the separable box, zero outside the spectrum (and 0 for samples outside it). Box and
     # bilinear weights combine into one separable kernel of box.size + 1 taps per axis.
     size = spec.shape[0]
-    nb = box.size
-    hb = nb // 2
+    hb = box.size // 2
     for p in numba.prange(rows.size):
         r, c = rows[p], cols[p]
         if not (r >= 0 and r <= size - 1 and c >= 0 and c <= size - 1):
             out[p] = 0
             continue
         r0, c0 = int(math.floor(r)), int(math.floor(c))
-        fr, fc = r - r0, c - c0
         acc = 0.0
-        for a in range(nb + 1):
-            y = r0 - hb + a
-            if y < 0 or y >= size:
+        for a in range(box.size + 1):
+            wa, ys = _tap(box, a, r - r0, r0 - hb + a, size, shift)
+            if ys < 0:
                 continue
-            wa = ((1 - fr) * box[a] if a < nb else 0.0) + (fr * box[a - 1] if a > 0 else 0.0)
-            ys = y + shift
-            if ys >= size:
-                ys -= size
             t = 0.0
-            for b in range(nb + 1):
-                x = c0 - hb + b
-                if x < 0 or x >= size:
-                    continue
-                wb = ((1 - fc) * box[b] if b < nb else 0.0) + (fc * box[b - 1] if b > 0 else 0.0)
-                xs = x + shift
-                if xs >= size:
-                    xs -= size
-                v = spec[ys, xs]
-                t += wb * (v.real * v.real + v.imag * v.imag)
+            for b in range(box.size + 1):
+                wb, xs = _tap(box, b, c - c0, c0 - hb + b, size, shift)
+                if xs >= 0:
+                    v = spec[ys, xs]
+                    t += wb * (v.real * v.real + v.imag * v.imag)
             acc += wa * t
         out[p] = acc
 
@@ -195,14 +211,16 @@ def pixel_samples(spec, *, pitch, wavelength, alpha, beta, width):
     return out.reshape(alpha.shape)
 
 
-def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, alpha, beta, focal_length_px, solid_angle):
+def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, alpha, beta, focal_length_px, solid_angle,
+               overwrite=False):
     """Intensity image (h, w) float32 of an aperture field (all steps of Sect. 4.4.1).
 
-    ``pupil_quadrant`` and ``w2`` come from :func:`pupil` for the field's (n, n) grid.
+    ``pupil_quadrant`` and ``w2`` come from :func:`pupil` for the field's (n, n) grid;
+    ``overwrite=True`` lets the field's buffer be reused (its content is then lost).
     """
     n = field.shape[0]
     size = fft_size(n, pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px)
-    g = apply_pupil(field, pupil_quadrant, size=size)
+    g = apply_pupil(field, pupil_quadrant, size=size, overwrite=overwrite)
     spec = scipy.fft.fft2(g, overwrite_x=True, workers=2)
     del g
     img = pixel_samples(spec, pitch=pitch, wavelength=wavelength, alpha=alpha, beta=beta,

@@ -54,3 +54,31 @@ def test_pupil_quadrant_mirrors_to_the_full_optics_pupil(shape, apod, aperture):
     assert w2 == pytest.approx(float((w.astype(np.float64) ** 2).sum()), rel=1e-6)
     padded = apply_pupil(field, quadrant, size=80)
     assert np.array_equal(padded[:n, :n], got) and not padded[n:].any() and not padded[:, n:].any()
+
+
+def test_overwrite_reuses_the_field_buffer_only_when_asked():
+    n = 16
+    quadrant, _ = pupil(n, pitch=P, wavelength=LAM, focal_length=F, aperture=n * P)
+    field = np.ones((n, n), np.complex64)
+    kept = apply_pupil(field, quadrant)
+    assert np.all(field == 1) and kept is not field
+    again = apply_pupil(field, quadrant, overwrite=True)
+    assert again is field and np.array_equal(field, kept)
+
+
+def test_rendering_leaves_a_numpy_hologram_untouched():
+    # The renderer multiplies the pupil into the field it reads; a read that is a view of the
+    # caller's array must be copied first.
+    from stages import render
+    from stages.contract import NodeView, run_plan
+    from tests.render.helpers import point_hologram
+
+    node = point_hologram(n=128)
+    field = node.arrays["field"][:]
+    raw = NodeView.from_numpy({"field": field}, node.attrs)
+    raw.arrays["field"] = field                       # plain ndarray: slicing returns views
+    p = render.Params(focus_distance=0.1, aperture=128 * P, resolution=(8, 8), focal_length_px=400.0)
+    before = field.copy()
+    a = run_plan(render.STAGE, {"hologram": raw}, p).arrays["image"][:]
+    b = run_plan(render.STAGE, {"hologram": raw}, p).arrays["image"][:]
+    assert np.array_equal(field, before) and np.array_equal(a, b) and a.max() > 0
