@@ -17,6 +17,10 @@ from .occlusion import claim_rays, no_claims
 from .sweep import needed_points, parabola_offset, readout, sweep, sweep_unmasked
 
 
+#: Radius (px) around a sample's position within which a claimed ray removes it.
+REACH = 1.0
+
+
 def disparities(disparity_range, steps) -> np.ndarray:
     """Trial disparities, nearest first: ``steps`` values from max to min of the range."""
     dmin, dmax = check_range(disparity_range)
@@ -128,7 +132,7 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
         if not use_claims and base is None:
             sweep_unmasked(*common, dlist, *crit, out, vout)
             return
-        sweep(*common, dlist, *crit, claims, g[0], g[2], h, w, half, use_claims, float(min_visible),
+        sweep(*common, dlist, *crit, claims, g[0], g[2], h, w, half, REACH, use_claims, float(min_visible),
               base if base is not None else dummy, base is not None, need, out, vout)
 
     if passes == 1:

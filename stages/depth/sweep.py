@@ -53,16 +53,26 @@ def _sample(grey, it, js, toff, twts, soff, swts, x):
 
 @njit(parallel=True, cache=True)
 def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
-          claims, c_t0, c_s0, h, w, half_step, use_claims, min_visible,
+          claims, c_t0, c_s0, h, w, half_step, reach, use_claims, min_visible,
           base, use_base, need, out, var_out):
     """Criterion of every shear plane of region rows t0.., columns s0.., for each d in ``ds``.
 
     ``out`` and ``var_out`` (len(ds), nt, ns) receive the criterion and the
     plane variance. With ``use_claims``, a sample is removed (and filled) when
-    it falls outside the image, or one of the up to 2×2 rays its
-    interpolation centres on has a claim above d + half_step; a plane that loses nothing, or keeps fewer than
+    it falls outside the image, or a ray within ``reach`` pixels (in t and s) of
+    its position has a claim above d + half_step; a plane that loses nothing, or keeps fewer than
     ``min_visible`` of its rays, takes ``base`` (when ``use_base``) or its
     unmasked criterion. Points whose ``need`` is False take ``base`` at once.
+
+    Notes
+    -----
+    ``reach`` = 1 covers the whole cubic footprint of a fractional sample
+    position and the neighbours of an integer one: the occluder's edge pixels
+    are mixed (anti-aliased) colours that its own centre-view points rarely
+    claim, and a cubic tap on them pulls a background sample towards the
+    foreground colour. Measured on the "lambertian" scene (9×9 of 128²,
+    supersample 4, 64 shears): reach 0 (the 2×2 centre rays) gave BadPix(0.07)
+    14.0 % (variance) / 21.7 % (FMC γ = 1), reach 1 gave 9.9 % / 19.4 %.
     """
     nv, nu = grey.shape[0], grey.shape[1]
     n = nv * nu
@@ -89,8 +99,8 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                 if use_claims:
                     for v in range(nv):
                         pt = t + d * (vc - v)
-                        rt0 = int(math.floor(pt))
-                        rt1 = rt0 + 1 if pt > rt0 else rt0
+                        rt0 = int(math.floor(pt - reach))
+                        rt1 = int(math.ceil(pt + reach))
                         for u in range(nu):
                             i = v * nu + u
                             vis[i] = True
@@ -99,8 +109,8 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                                 vis[i] = False  # the ray leaves the image: a missing sample
                                 removed += 1
                                 continue
-                            rs0 = int(math.floor(ps))
-                            rs1 = rs0 + 1 if ps > rs0 else rs0
+                            rs0 = int(math.floor(ps - reach))
+                            rs1 = int(math.ceil(ps + reach))
                             for rt in range(rt0, rt1 + 1):
                                 if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
                                     continue

@@ -108,10 +108,14 @@ def specular(*, seed=0) -> Scene:
     """
     # A fronto-parallel plane mirrors a light at (x, y, ~0) to pixel direction ~(x, y)/2:
     # these two put highlights on the 1.5 m and 2.6 m planes, the sphere and the wall.
-    lights = [PointLight((-0.7, 0.5, 0.1), 1.2), PointLight((1.0, 0.8, 0.1), 4.0),
-              DirectionalLight((0.3, -0.5, -1.0), 0.2)]
+    # Intensities keep diffuse + highlight below 1 almost everywhere: clipped (saturated) pixels
+    # carry no texture, and no matching criterion can recover their depth. With 1.2 / 4.0 / 0.2 and
+    # ambient 0.25, 11 % of the pixels clipped (9x9 of 128^2); with these, < 0.5 %, the Phong part
+    # still peaking above 0.4 and covering > 10 % of the pixels.
+    lights = [PointLight((-0.7, 0.5, 0.1), 0.72), PointLight((1.0, 0.8, 0.1), 2.4),
+              DirectionalLight((0.3, -0.5, -1.0), 0.12)]
     return Scene(_lambertian_geometry(seed, specular=1.0, plane_shininess=80.0, sphere_shininess=50.0), lights,
-                 ambient=0.25, shadows=True, name="specular", hints=_hints(2.2, 1.2, 4.0))
+                 ambient=0.12, shadows=True, name="specular", hints=_hints(2.2, 1.2, 4.0))
 
 
 def thin(*, seed=0) -> Scene:

@@ -14,7 +14,13 @@ Tables printed:
    occlusion handling, plain arg-min): variance, the literal high-pass reading
    (lowest ring dropped) and ramp weights of several slopes.
 
-    python tests/benchmarks/bench_depth_quality.py [--size 128] [--no-weights]
+Views are rendered with ``--supersample 4`` (4x4 box-filtered rays per pixel) by
+default: at 1 ray per pixel the hard-edged Checker/Stripes textures alias, the
+views then disagree at the true disparity under any interpolation, and every
+method scores worse (lambertian, variance: BadPix(0.07) 14.5 % at 1 vs 14.0 %
+at 4, BadPix(0.03) 25.4 % vs 21.1 %).
+
+    python tests/benchmarks/bench_depth_quality.py [--size 128] [--supersample 4] [--scenes a,b] [--no-weights]
 """
 
 from __future__ import annotations
@@ -40,11 +46,11 @@ SCENES = ("lambertian", "specular", "thin")
 STEPS = 64
 
 
-def render(name, size):
+def render(name, size, supersample):
     scene = scenes.get(name)
     b, f, zf = default_setup(scene, (size, size))
     return render_lightfield(scene, grid=(9, 9), baseline=b, focal_length_px=f, resolution=(size, size),
-                             focus_distance=zf)
+                             focus_distance=zf, supersample=supersample)
 
 
 def _fmt(s):
@@ -67,13 +73,16 @@ def weight_study(lf, gt, rng, gains):
 
 def main():
     size = int(sys.argv[sys.argv.index("--size") + 1]) if "--size" in sys.argv else 128
+    ss = int(sys.argv[sys.argv.index("--supersample") + 1]) if "--supersample" in sys.argv else 4
+    names = sys.argv[sys.argv.index("--scenes") + 1].split(",") if "--scenes" in sys.argv else SCENES
     p = Params()
-    print(f"depth quality, 9x9 views of {size}^2, {STEPS} shears, centre view; stage defaults: criterion=fmc, "
+    print(f"depth quality, 9x9 views of {size}^2 (supersample {ss}), {STEPS} shears, centre view; "
+          f"stage defaults: criterion=fmc, "
           f"fmc_gain={p.fmc_gain}, apodization={p.apodization}, passes={p.passes}, confidence={p.confidence}")
     table, spec_table, band_table, study = [], [], [], []
-    for name in SCENES:
+    for name in names:
         t = time.perf_counter()
-        r = render(name, size)
+        r = render(name, size, ss)
         lf, gt = r.lightfield, r.disparity
         rng = (float(gt.min()) - 0.1, float(gt.max()) + 0.1)
         g = gt[4, 4]

@@ -115,7 +115,7 @@ def test_row_sweep_equals_plane_sweep(fmc, apod, gain):
     b, vb = np.empty_like(a), np.empty_like(a)
     sweep_unmasked(grey, 0, 0, 10, 9, ds, *crit, a, va)
     claims = no_claims((3, 4, 30, 30))
-    sweep(grey, 0, 0, 10, 9, ds, *crit, claims, 0, 0, 30, 30, 0.1, False, 0.1,
+    sweep(grey, 0, 0, 10, 9, ds, *crit, claims, 0, 0, 30, 30, 0.1, 1.0, False, 0.1,
           np.empty((1, 1, 1), np.float32), False, np.ones((10, 12), bool), b, vb)
     np.testing.assert_allclose(a, b, rtol=2e-4, atol=1e-9)
     np.testing.assert_allclose(va, vb, rtol=2e-4, atol=1e-9)
