@@ -1,16 +1,27 @@
 """Round trip LF -> depth -> hologram -> M^-1 -> LF' on a synthetic scene (issue 7).
 
 Run: python tests/benchmarks/bench_roundtrip.py [--scene lambertian] [--resolution 32] [--evaluator exact]
-     [--depth gt,estimated] [--aperture tile|auto|<metres>] [--cache DIR]
+     [--oversampling 4] [--compare-oversampling 2] [--depth gt,estimated] [--aperture tile|auto|<metres>]
+     [--cache DIR]
 
-For ground-truth and estimated depth (stage depth_field) and 1, 2 and 4 speckle sets, prints the
-mean / min PSNR and mean SSIM over the 9 x 9 views of LF' against the input LF, at full resolution
-and at half resolution (2 x 2 box averages of both: M^-1's resolution when its aperture resolves
-about two pixels), and the per-view PSNR grid of the main case (GT depth, 2 sets). The 1-set
-hologram is the coherent sum of the 2-set hologram's fields (a set only selects sources). Same-run
-baselines: the no-parallax light field (the centre view copied to every view) and the input blurred
-by a Gaussian of sigma 0.6 px. ``--cache DIR`` keeps each hologram field as
-DIR/<depth>_<sets>_<evaluator>.npy and reuses it (the hologram stage dominates the run time).
+9 x 9 views of 32^2 pixels by default (the hologram of 9 x 9 x 32^2 sources takes minutes on
+this machine; larger views scale it with the pixel count). For ground-truth and estimated depth
+(stage depth_field) and 1, 2 and 4 speckle sets, prints the mean / min PSNR and mean SSIM over the
+81 views of LF' against the input LF, at full resolution and at half resolution (2 x 2 box
+averages of both), and the per-view PSNR grid of the main case (GT depth, 2 sets). The 1-set
+hologram is the coherent sum of the 2-set hologram's fields (a set only selects sources).
+
+The hologram stage's ``oversampling`` s sets lambda = b / (s f_px): one tile of width b then
+resolves 1/s of a pixel. Default 4 (measured best; the hologram has (s/2)^2 times the samples of
+the stage's default 2 and takes about that much longer).
+
+Same-run baselines: the no-parallax light field (the centre view copied to every view), the input
+blurred by a Gaussian of sigma 0.6 px, GT depth with 2 sets at ``--compare-oversampling`` (0 to
+skip), and the source-placement ceiling: the forward mapping's point sources (snapped to their
+correspondence cells, :mod:`stages.holo.sources`) projected straight into each view and splatted
+bilinearly -- what an ideal inverse mapping would return from this hologram's sources.
+``--cache DIR`` keeps each hologram field as DIR/<scene>_<res>_<depth>_<sets>_<evaluator>_os<s>_v<hologram
+version>.npy and reuses it.
 """
 
 import argparse
@@ -23,6 +34,8 @@ import numpy as np
 from stages import depth_field, hologram, inverse
 from stages.acquire import synthetic
 from stages.contract import NodeView, run_plan
+from stages.holo.sources import view_sources
+from stages.holo.tiles import derive_geometry
 
 
 def psnr(a, b):
@@ -56,11 +69,52 @@ def scores(ref, out):
     return p, s, p2
 
 
+def placement_ceiling(lf, oversampling):
+    """Light field of the forward mapping's sources projected into their own views (bilinear splat)."""
+    ref, depth, disp = (lf.arrays[k][...] for k in ("lightfield", "depth", "disparity"))
+    g = derive_geometry(lf.attrs, oversampling=oversampling)
+    f, zf = g.focal_length_px, g.focus_distance
+    h, w = g.resolution
+    out = np.zeros_like(ref)
+    for v in range(g.grid[0]):
+        for u in range(g.grid[1]):
+            src = view_sources(g, v, u, ref[v, u], depth[v, u], disp[v, u])
+            xu, yv = g.camera(v, u)
+            pos = src["positions"]
+            z = -pos[:, 2]
+            s = (w - 1) / 2 + f * (xu + (pos[:, 0] - xu) * zf / z) / zf       # pixel of the ray camera -> source
+            t = (h - 1) / 2 - f * (yv + (pos[:, 1] - yv) * zf / z) / zf
+            r0 = np.linalg.norm(pos - np.array([xu, yv, 0.0]), axis=-1)
+            intensity = (src["amplitudes"] / r0[:, None]) ** 2                 # amplitudes carry sqrt(I) r0
+            s0, t0 = np.floor(s).astype(int), np.floor(t).astype(int)
+            fs, ft = s - s0, t - t0
+            for ds, dt, wgt in ((0, 0, (1 - fs) * (1 - ft)), (1, 0, fs * (1 - ft)), (0, 1, (1 - fs) * ft),
+                                (1, 1, fs * ft)):
+                ss, tt = s0 + ds, t0 + dt
+                ok = (ss >= 0) & (ss < w) & (tt >= 0) & (tt < h)
+                np.add.at(out[v, u], (tt[ok], ss[ok]), intensity[ok] * wgt[ok, None])
+    return out
+
+
+def make_field(inputs, hparams, cached):
+    """Hologram field (from ``cached`` if it exists) and the stage's attrs."""
+    attrs = dict(hologram.plan(inputs, hparams).attrs)
+    if cached is not None and cached.exists():
+        return np.load(cached), attrs
+    field = run_plan(hologram.STAGE, inputs, hparams).arrays["field"][...]
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        np.save(cached, field)
+    return field, attrs
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--scene", default="lambertian")
     ap.add_argument("--resolution", type=int, default=32)
     ap.add_argument("--evaluator", default="exact", choices=["exact", "layered"])
+    ap.add_argument("--oversampling", type=float, default=4.0)
+    ap.add_argument("--compare-oversampling", type=float, default=2.0)
     ap.add_argument("--depth", default="gt,estimated")
     ap.add_argument("--aperture", default="tile")
     ap.add_argument("--cache", default="")
@@ -76,6 +130,23 @@ def main():
     blurred = np.stack([[cv2.GaussianBlur(ref[v, u], (0, 0), 0.6) for u in range(9)] for v in range(9)])
     print(f"baseline no-parallax (centre view everywhere): PSNR {scores(ref, centre)[0].mean():.2f} dB; "
           f"input blurred sigma 0.6 px: PSNR {scores(ref, blurred)[0].mean():.2f} dB; target >= 25 dB (GT, 2 sets)")
+    ceiling = scores(ref, placement_ceiling(lf, args.oversampling))[0]
+    exact = ceiling >= 119.0
+    print(f"baseline source placement (GT depth, ideal inverse): PSNR of the {int((~exact).sum())} views with "
+          f"snapped sources off their pixels: mean {ceiling[~exact].mean():.2f} min {ceiling.min():.2f} dB "
+          f"({int(exact.sum())} views exact)")
+    key = f"{args.scene}_{args.resolution}"
+    cache = lambda d, k, s: (Path(args.cache) / f"{key}_{d}_{k}_{args.evaluator}_os{s:g}_v{hologram.STAGE.version}.npy"
+                             if args.cache else None)
+    if args.compare_oversampling:
+        hp = hologram.Params(sets=2, evaluator=args.evaluator, oversampling=args.compare_oversampling)
+        t0 = time.perf_counter()
+        field, attrs = make_field({"lightfield": lf}, hp, cache("GT", 2, args.compare_oversampling))
+        out = run_plan(inverse.STAGE, {"hologram": NodeView.from_numpy({"field": field}, attrs)},
+                       inverse.Params(aperture=attrs["baseline"]))
+        p, s_, _ = scores(ref, out.arrays["lightfield"][...])
+        print(f"baseline oversampling {args.compare_oversampling:g} (GT depth, 2 sets, hologram {attrs['shape']}): "
+              f"PSNR mean {p.mean():.2f} min {p.min():.2f} SSIM {s_.mean():.3f} ({time.perf_counter() - t0:.1f} s)")
 
     depths = {}
     for name in args.depth.split(","):
@@ -94,16 +165,8 @@ def main():
         for sets in (2, 4):
             t0 = time.perf_counter()
             inputs = {"lightfield": lf} if dnode is None else {"lightfield": lf, "depth": dnode}
-            hparams = hologram.Params(sets=sets, evaluator=args.evaluator)
-            cached = Path(args.cache) / f"{dname}_{sets}_{args.evaluator}.npy" if args.cache else None
-            attrs = dict(hologram.plan(inputs, hparams).attrs)
-            if cached is not None and cached.exists():
-                field = np.load(cached)
-            else:
-                field = run_plan(hologram.STAGE, inputs, hparams).arrays["field"][...]
-                if cached is not None:
-                    cached.parent.mkdir(parents=True, exist_ok=True)
-                    np.save(cached, field)
+            hparams = hologram.Params(sets=sets, evaluator=args.evaluator, oversampling=args.oversampling)
+            field, attrs = make_field(inputs, hparams, cache(dname, sets, args.oversampling))
             fields[sets] = (field, attrs, time.perf_counter() - t0)
         f2, attrs2, _ = fields[2]
         fields[1] = (f2.sum(axis=0, keepdims=True), dict(attrs2, sets=1), 0.0)
@@ -121,7 +184,7 @@ def main():
             if dname == "GT" and sets == 2:
                 grid = p
     print(f"hologram {attrs2['shape']} x 3 wavelengths {[round(x * 1e3, 3) for x in attrs2['wavelengths']]} mm, "
-          f"pitch {attrs2['pitch'] * 1e3:.4f} mm; aperture mode '{args.aperture}'")
+          f"pitch {attrs2['pitch'] * 1e3:.4f} mm (oversampling {args.oversampling:g}); aperture mode '{args.aperture}'")
     print(f"{'depth':>10} {'sets':>4} {'PSNR mean':>9} {'PSNR min':>8} {'SSIM':>6} {'PSNR/2':>7} "
           f"{'aperture':>8} {'holo s':>7} {'M^-1 s':>6}")
     for d, k, pm, pn, sm, p2, n, th, ti in rows:
