@@ -119,3 +119,25 @@ def test_row_sweep_equals_plane_sweep(fmc, apod, gain):
           np.empty((1, 1, 1), np.float32), False, np.ones((10, 12), bool), b, vb)
     np.testing.assert_allclose(a, b, rtol=2e-4, atol=1e-9)
     np.testing.assert_allclose(va, vb, rtol=2e-4, atol=1e-9)
+
+
+def test_claim_within_reach_removes_a_sample():
+    # A claimed ray one pixel beside an integer sample position is inside the cubic footprint's reach
+    # (reach = 1 px) and removes the sample; with reach 0 only the ray the sample sits on counts.
+    from stages.depth.criteria import apodization_window, lowest_ring
+    from stages.depth.sweep import sweep
+    rng = np.random.default_rng(5)
+    grey = rng.random((3, 3, 20, 20)).astype(np.float32)
+    ds = np.array([0.0])
+    crit = (1.0, 1.0, apodization_window(3, "none"), apodization_window(3, "none"), 0.0, 1 / lowest_ring((3, 3)), False)
+    outs = {}
+    for reach in (0.0, 1.0):
+        claims = no_claims((3, 3, 20, 20))
+        claims[0, 0, 10, 11] = 5.0  # view (0, 0), one column right of centre pixel (10, 10)
+        out, var = np.empty((1, 1, 1), np.float32), np.empty((1, 1, 1), np.float32)
+        sweep(grey, 0, 0, 10, 10, ds, *crit, claims, 0, 0, 20, 20, 0.1, reach, True, 0.1,
+              np.empty((1, 1, 1), np.float32), False, np.ones((1, 1), bool), out, var)
+        outs[reach] = float(out[0, 0, 0])
+    plane = grey[:, :, 10, 10].astype(np.float64)
+    np.testing.assert_allclose(outs[0.0], plane.var(), rtol=1e-5)  # nothing removed
+    np.testing.assert_allclose(outs[1.0], np.delete(plane.ravel(), 0).var(), rtol=1e-5)  # view (0, 0) left out
