@@ -72,7 +72,11 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
     claim, and a cubic tap on them pulls a background sample towards the
     foreground colour. Measured on the "lambertian" scene (9×9 of 128²,
     supersample 4, 64 shears): reach 0 (the 2×2 centre rays) gave BadPix(0.07)
-    14.0 % (variance) / 21.7 % (FMC γ = 1), reach 1 gave 9.9 % / 19.4 %.
+    14.0 % (variance) / 21.7 % (FMC γ = 1), reach 1 gave 9.9 % / 19.4 %, but
+    doubled MSE×100 (3.4 → 7.7, variance): a mixed pixel on a foreground
+    boundary lost its own centre-view sample to its neighbours' claims at
+    background trials and matched the background (87 % of the 415 errors
+    > 0.5 px). The view(s) nearest the grid centre therefore keep reach 0.
     """
     nv, nu = grey.shape[0], grey.shape[1]
     n = nv * nu
@@ -99,8 +103,6 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                 if use_claims:
                     for v in range(nv):
                         pt = t + d * (vc - v)
-                        rt0 = int(math.floor(pt - reach))
-                        rt1 = int(math.ceil(pt + reach))
                         for u in range(nu):
                             i = v * nu + u
                             vis[i] = True
@@ -109,8 +111,13 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                                 vis[i] = False  # the ray leaves the image: a missing sample
                                 removed += 1
                                 continue
-                            rs0 = int(math.floor(ps - reach))
-                            rs1 = int(math.ceil(ps + reach))
+                            # The view(s) nearest the grid centre hold the ray under test itself:
+                            # only the rays it centres on may remove it.
+                            r = 0.0 if abs(v - vc) < 0.5 + 1e-9 and abs(u - uc) < 0.5 + 1e-9 else reach
+                            rt0 = int(math.floor(pt - r))
+                            rt1 = int(math.ceil(pt + r))
+                            rs0 = int(math.floor(ps - r))
+                            rs1 = int(math.ceil(ps + r))
                             for rt in range(rt0, rt1 + 1):
                                 if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
                                     continue
