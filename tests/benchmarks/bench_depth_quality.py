@@ -20,6 +20,17 @@ views then disagree at the true disparity under any interpolation, and every
 method scores worse (lambertian, variance: BadPix(0.07) 14.5 % at 1 vs 14.0 %
 at 4, BadPix(0.03) 25.4 % vs 21.1 %).
 
+Measured findings (9x9 of 128^2, supersample 4, 64 shears; see the commit log):
+
+* the ground truth is consistent with the colours: warping every view by the GT
+  disparity and searching +-0.3 px per pixel gives a median offset of 0.000 px;
+* the frequency weight alone (table 3) ranks variance first on every scene in
+  BadPix(0.07): every ramp gamma > 0 and the literal high-pass reading lose,
+  monotonically in gamma; only inside specular highlights and in MSE do the
+  high-frequency weights win. The ramp amplifies the interpolation residual at
+  the true disparity (spread over all angular frequencies) more than the
+  lowest-ring signal of a small disparity error.
+
     python tests/benchmarks/bench_depth_quality.py [--size 128] [--supersample 4] [--scenes a,b] [--no-weights]
 """
 
