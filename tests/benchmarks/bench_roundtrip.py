@@ -22,6 +22,13 @@ correspondence cells, :mod:`stages.holo.sources`) projected straight into each v
 bilinearly -- what an ideal inverse mapping would return from this hologram's sources.
 ``--cache DIR`` keeps each hologram field as DIR/<scene>_<res>_<depth>_<sets>_<evaluator>_os<s>_v<hologram
 version>.npy and reuses it.
+
+Measured (hologram stage v2, 2026-12-13, 2 shared cores, ~13 min): GT depth, 2 sets: 21.53 dB mean
+(18.67 min, SSIM 0.831) at oversampling 4 against 21.00 dB at 2; the 25 dB target is NOT reached.
+The source-placement baseline (24.96 dB mean over the 72 views whose snapped sources miss their
+pixels) bounds any inverse mapping of this hologram near 25 dB; with the hologram stage's ``snap``
+off (a diagnostic, not a stage parameter) the same inverse gives 23.06 dB at oversampling 2 and
+24.24 dB at 4 (24.73 dB with ``--aperture`` 0.75 b = 0.1002 m).
 """
 
 import argparse
