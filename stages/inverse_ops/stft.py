@@ -193,7 +193,10 @@ def edge_coverage(n, bins_per_pixel, pixels, apodization="cosine"):
         return sample_intensity(row, at[None, :], np.ones((1, pixels), np.float32), bins_per_pixel=q)[0]
 
     reach = int(np.ceil(n / q)) + 2                                         # one period of the DTFT
-    out = expected(0, pixels) / expected(-reach, pixels + reach)
+    full = expected(-reach, pixels + reach)
+    inside = expected(0, pixels)
+    # A pixel no bin reaches (a view narrower than the window's reach) gets no correction.
+    out = np.divide(inside, full, out=np.ones_like(full), where=full > 0)
     out.setflags(write=False)
     return out
 
