@@ -25,8 +25,8 @@ stages:
       device: simulated
       scene: lambertian
       grid: [5, 5]
-      resolution: [32, 32]
-      focal_length_px: 28
+      resolution: [48, 48]
+      focal_length_px: 42
       baseline: 5 cm
       focus_distance: 2 m
       depth_range: [1 m, 4 m]
