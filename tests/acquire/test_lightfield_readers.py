@@ -7,8 +7,8 @@ import pytest
 import yaml
 
 from stages.acquire.dng import write_dng
-from stages.acquire.lightfield import (LightFieldFileError, layout, linear_to_srgb, read_folder, read_hci, read_raw,
-                                       srgb_to_linear, write_hci)
+from stages.acquire.lightfield_formats import (LightFieldFileError, layout, linear_to_srgb, read_folder, read_hci,
+                                               read_raw, srgb_to_linear, write_hci)
 from stages.imageio import write_image
 from stages.scene import default_setup, render_lightfield, scenes
 
