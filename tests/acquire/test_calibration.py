@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from stages.acquire.calibration import (DEVICES, STAGE, Calibration, CalibrationError, DeviceCalibration, Params,
-                                        board_points, calibrate_camera, calibrate_projector, checker,
-                                        default_calibration, device_at, find_corners, pinhole, render_checkerboard,
-                                        render_split_checkerboard)
+                                        board_points, calibrate_camera, calibrate_projector, default_calibration,
+                                        device_at, find_corners, pinhole)
+from stages.acquire.checkerboard import checker, render_checkerboard, render_split_checkerboard
 from stages.contract import run_plan
 
 SCHEMA = Path(__file__).resolve().parents[2] / "data_schema" / "params" / "calibration.schema.json"

@@ -19,7 +19,8 @@ import cv2
 import numpy as np
 
 from stages.acquire.calibration import (board_points, calibrate_camera, calibrate_projector, calibrate_stereo,
-                                        default_calibration, render_checkerboard, render_split_checkerboard)
+                                        default_calibration)
+from stages.acquire.checkerboard import render_checkerboard, render_split_checkerboard
 
 PATTERN, SQUARE = (9, 6), 0.04
 #: (rotation vector, distance) of the board in the colour camera's frame.
