@@ -21,6 +21,8 @@ import cv2
 import numpy as np
 import scipy.fft
 
+from stages.optics.camera import thin_lens
+
 APODIZATIONS = ("cosine", "hann", "none")
 
 
@@ -46,28 +48,14 @@ def window(n, kind="cosine"):
     raise ValueError(f"apodization={kind!r} must be one of {APODIZATIONS}")
 
 
-def lens_phase(n, *, pitch, wavelength, focal_length):
-    """Thin-lens function L = exp(-i k sqrt(rho^2 + f^2)) on an n x n grid (Eq. 4.8/6.7).
-
-    Returns a complex128 array (n, n) on samples ((l - n/2) p, (m - n/2) p);
-    ``focal_length <= 0`` or ``inf`` means no lens (ones). The phase is built
-    as k (r - f) plus (k f mod 2 pi), in float64, so it stays exact for f of
-    metres and wavelengths of nanometres.
-    """
-    if not (0 < focal_length < math.inf):
-        return np.ones((n, n), dtype=np.complex128)
-    k = 2 * np.pi / wavelength
-    c = (np.arange(n) - n / 2) * pitch
-    rho2 = c[:, None] ** 2 + c[None, :] ** 2
-    excess = rho2 / (np.sqrt(rho2 + focal_length ** 2) + focal_length)  # r - f, no cancellation
-    return np.exp(-1j * (k * excess + math.fmod(k * focal_length, 2 * np.pi)))
-
-
 def aperture_kernel(n, *, pitch, wavelength, focal_length, apodization="cosine"):
     """Lens x window x (-1)^(l+m), complex64 (n, n): one multiply before a plain FFT.
 
-    With the checkerboard folded in, ``fft2(block * kernel)`` has the
-    centred spectrum's bin (l, m) at raw index (l, m), up to the factor
+    The lens is :func:`stages.optics.camera.thin_lens` (Eq. 4.8/6.7) on the
+    samples ((l - n/2) p, (m - n/2) p), built in complex128;
+    ``focal_length <= 0`` or ``inf`` means no lens. With the checkerboard
+    folded in, ``fft2(block * kernel)`` has the centred spectrum's bin
+    (l, m) at raw index (l, m), up to the factor
     (-1)^(l+m) (n even), which :func:`local_spectrum` removes when the phase
     is wanted.
     """
@@ -76,7 +64,10 @@ def aperture_kernel(n, *, pitch, wavelength, focal_length, apodization="cosine")
     w = window(n, apodization)
     sign = 1.0 - 2.0 * (np.arange(n) % 2)
     w2d = (w * sign)[:, None] * (w * sign)[None, :]
-    return (lens_phase(n, pitch=pitch, wavelength=wavelength, focal_length=focal_length) * w2d).astype(np.complex64)
+    if not (0 < focal_length < math.inf):
+        return w2d.astype(np.complex64)
+    lens = thin_lens((n, n), pitch=pitch, wavelength=wavelength, focal_length=focal_length, dtype=np.complex128)
+    return (lens * w2d).astype(np.complex64)
 
 
 def aperture_origin(centre, n, *, pitch, shape):
