@@ -27,16 +27,23 @@ APODIZATIONS = ("cosine", "hann", "none")
 
 
 def window(n, kind="cosine"):
-    """1-D apodization window over n samples at (i - n/2) p.
+    """1-D apodization window over n samples, taken at sample centres x = (i - n/2 + 1/2) / n.
 
     Parameters
     ----------
     n : int
         Number of samples.
     kind : {"cosine", "hann", "none"}
-        ``"cosine"``: cos(pi x / a), 1 in the middle and 0 at the border
-        (thesis Sect. 4.4.1); ``"hann"``: its square; ``"none"``: the bare
-        rectangular aperture.
+        ``"cosine"``: cos(pi x), 1 in the middle, falling towards 0 at the
+        aperture's edges x = +-1/2, which lie half a sample beyond the end
+        samples, so no sample is zero and the window is symmetric about the
+        aperture centre (thesis Sect. 4.4.1); ``"hann"``: its square;
+        ``"none"``: the bare rectangular aperture.
+
+    Notes
+    -----
+    Not :func:`stages.optics.camera.apodization`: that one is 2-D, float32,
+    sampled at (i - n//2) p (its first sample is 0, and it has no "none").
     """
     x = (np.arange(n) - n / 2 + 0.5) / n
     if kind == "cosine":
