@@ -42,6 +42,7 @@ import numpy as np
 
 from stages.imageio import ImageFileError, read_image, read_pfm, write_image, write_pfm
 from stages.scene.lightfield import lightfield_attrs
+from stages.units import parse_quantity
 
 SIDECAR_NAMES = ("lightfield.yaml", "lightfield.yml")
 IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".exr", ".pfm", ".jpg", ".jpeg")
@@ -49,7 +50,6 @@ RAW_SUFFIXES = (".dng", ".cr2", ".cr3", ".nef", ".arw", ".raf", ".orf", ".rw2", 
 DEMOSAIC = ("linear", "vng", "ppg", "ahd", "dcb", "dht", "aahd")
 #: Sensor width written to parameters.cfg by :func:`write_hci` (the HCI scenes' value), mm.
 HCI_SENSOR_MM = 35.0
-_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6}
 
 
 class LightFieldFileError(ValueError):
@@ -114,12 +114,10 @@ def _length(value, what, source):
     """A length from a sidecar: a number (metres) or a string "<number> <unit>"."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         return float(value)
-    m = re.fullmatch(r"\s*([-+0-9.eE]+)\s*([a-zµ]+)\s*", str(value))
     try:
-        return float(m.group(1)) * _UNITS[m.group(2)]
-    except (AttributeError, KeyError, ValueError):
-        raise LightFieldFileError(f"{source}: {what}={value!r} must be a number of metres or '<number> <unit>' "
-                                  f"with unit one of {sorted(_UNITS)}") from None
+        return parse_quantity(str(value), "m", where=f"{source}: {what}")
+    except ValueError as exc:
+        raise LightFieldFileError(str(exc)) from None
 
 
 def _natural_key(path: Path):
