@@ -46,6 +46,7 @@ class Params:
     sets: int = 1
     iterations: int = 1
     seed: int = 0
+    snap: bool = True
     evaluator: str = "exact"
     tolerance: float = 0.01
     chunk: int = 512
@@ -92,7 +93,7 @@ def plan(inputs, params):
         "pitch": g.pitch, "wavelengths": list(g.wavelengths), "shape": [ny, nx], "z": 0.0,
         "sets": params.sets, "iterations": params.iterations, "overlap": g.overlap,
         "sin_max": g.sin_max, "source_solid_angle": 1.0 / g.focal_length_px ** 2,
-        "evaluator": params.evaluator, "amplitude": "unit",
+        "evaluator": params.evaluator, "amplitude": "unit", "snap": bool(params.snap),
     }
     for key in ("grid", "resolution", "baseline", "focal_length_px", "focus_distance",
                 "disparity_range", "channels"):
@@ -152,7 +153,7 @@ def evaluate_chunk(geometry, views, shape, origin, params):
     extra = {} if params.evaluator == "exact" else {"tolerance": params.tolerance}
     for it in range(params.iterations):
         per_view = [view_sources(geometry, *src["view"], src["colours"], src["depth"], src["disparity"],
-                                 seed=params.seed * 1_000_003 + it) for src, _, _ in views]
+                                 seed=params.seed * 1_000_003 + it, snap=params.snap) for src, _, _ in views]
         sets = [assign_sets(s["cells"], params.sets) for s in per_view]
         for k_set in range(params.sets):
             sel = [sets[i] == k_set for i in range(len(views))]
