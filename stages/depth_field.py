@@ -21,7 +21,7 @@ from stages.depth.criteria import APODIZATIONS, CRITERIA
 from stages.depth.reconstruct import check_range, estimate_region
 from stages.depth.grey import principal_axis
 
-VERSION = "1"
+VERSION = "2"
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,8 @@ class Params:
     occlusion: bool = True
     fmc_gain: float = 1.0
     apodization: str = "none"
-    confidence: float = 0.02
+    confidence: float = 0.3
+    one_pass_confidence: float = 0.02
     window: int = 3
     variance_threshold: float = 1e-6
     min_visible: float = 0.1
@@ -112,7 +113,7 @@ def kernel(tile, inputs, params) -> dict:
         disparity_range=rng, steps=params.steps, criterion=params.criterion, passes=params.passes,
         occlusion=params.occlusion, fmc_gain=params.fmc_gain, apodization=params.apodization,
         confidence=params.confidence, window=params.window, variance_threshold=params.variance_threshold,
-        min_visible=params.min_visible)
+        min_visible=params.min_visible, one_pass_confidence=params.one_pass_confidence)
     zf = attrs.get("focus_distance") or math.inf
     depth = disparity_to_depth(disparity, baseline=float(attrs["baseline"]),
                                focal_length_px=float(attrs["focal_length_px"]), focus_distance=float(zf))

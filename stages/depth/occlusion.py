@@ -106,3 +106,88 @@ def claim_rays(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w):
                         continue
                     if d > claims[v, u, rt - c_t0, rs - c_s0]:
                         claims[v, u, rt - c_t0, rs - c_s0] = d
+
+
+@njit(cache=True)
+def claim_nearest_first(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w, tolerance, reach):
+    """Let points claim their rays nearest first, each only if no nearer point owns one of them.
+
+    Parameters
+    ----------
+    claims : float32 array (nv, nu, hc, wc)
+        Claim map of image rows c_t0.. and columns c_s0.. (see :func:`claim_rays`), updated in place.
+    disparity : float array (nq_t, nq_s)
+        Candidate disparity of the centre-view points at rows q_t0.., columns
+        q_s0..; NaN for points that are no candidates.
+    tolerance : float
+        A ray counts as owned by a nearer point when its claim exceeds the
+        candidate's disparity by more than this (pixels per view step).
+    reach : float
+        Pixels (in t and s) around each ray's position searched for such a
+        claim; the view(s) nearest the grid centre search their own ray only.
+
+    Returns
+    -------
+    accepted : bool array (nq_t, nq_s)
+        The candidates that claimed their rays.
+
+    Notes
+    -----
+    Occluded points lie farther than their occluders (Sect. 6.3.1), so
+    candidates are taken from the nearest disparity to the farthest. A
+    candidate one of whose rays (within ``reach``) is already owned by a
+    nearer point is occluded in that view: its criterion, evaluated with all
+    rays, mixes the occluder into its plane and its minimum cannot be
+    trusted, and its claim would take rays the nearer point owns. It claims
+    nothing and is left to the pass that removes the claimed rays.
+    """
+    nv, nu, hc, wc = claims.shape
+    nq_t, nq_s = disparity.shape
+    flat = np.empty(nq_t * nq_s)
+    for a in range(nq_t):
+        for b in range(nq_s):
+            d = disparity[a, b]
+            flat[a * nq_s + b] = d if math.isfinite(d) else -np.inf
+    order = np.argsort(-flat, kind="mergesort")
+    accepted = np.zeros((nq_t, nq_s), dtype=np.bool_)
+    for idx in order:
+        d = flat[idx]
+        if not d > -np.inf:
+            break
+        a = idx // nq_s
+        b = idx % nq_s
+        blocked = False
+        for v in range(nv):
+            pt = q_t0 + a + d * (vc - v)
+            for u in range(nu):
+                ps = q_s0 + b + d * (uc - u)
+                r = 0.0 if abs(v - vc) < 0.5 + 1e-9 and abs(u - uc) < 0.5 + 1e-9 else reach
+                for rt in range(int(math.floor(pt - r + 0.5)), int(math.floor(pt + r + 0.5)) + 1):
+                    if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
+                        continue
+                    for rs in range(int(math.floor(ps - r + 0.5)), int(math.floor(ps + r + 0.5)) + 1):
+                        if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
+                            continue
+                        if claims[v, u, rt - c_t0, rs - c_s0] > d + tolerance:
+                            blocked = True
+                            break
+                    if blocked:
+                        break
+                if blocked:
+                    break
+            if blocked:
+                break
+        if blocked:
+            continue
+        accepted[a, b] = True
+        for v in range(nv):
+            rt = int(math.floor(q_t0 + a + d * (vc - v) + 0.5))
+            if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
+                continue
+            for u in range(nu):
+                rs = int(math.floor(q_s0 + b + d * (uc - u) + 0.5))
+                if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
+                    continue
+                if d > claims[v, u, rt - c_t0, rs - c_s0]:
+                    claims[v, u, rt - c_t0, rs - c_s0] = d
+    return accepted

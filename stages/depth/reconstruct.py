@@ -13,12 +13,17 @@ import numpy as np
 from .criteria import APODIZATIONS, CRITERIA, apodization_window, lowest_ring
 from .epi import margin, view_centre
 from .grey import principal_axis, to_grey
-from .occlusion import claim_rays, no_claims
+from .occlusion import claim_nearest_first, claim_rays, no_claims
 from .sweep import needed_points, parabola_offset, readout, sweep, sweep_unmasked
 
 
 #: Radius (px) around a sample's position within which a claimed ray removes it.
 REACH = 1.0
+#: A ray is owned by a nearer point when that point's disparity exceeds a candidate's by more than
+#: this (pixels per view step); see :func:`~stages.depth.occlusion.claim_nearest_first`. Measured on
+#: the "thin" scene (9x9 of 128², 64 shears, confidence 0.3): 0.05 / 0.1 / 0.2 gave FMC BadPix(0.07)
+#: within 1 point of each other; 0.1 is about two shear steps there.
+CLAIM_TOLERANCE = 0.1
 
 
 def disparities(disparity_range, steps) -> np.ndarray:
@@ -57,7 +62,8 @@ def refine_minimum(cost, ds):
     return ds[k] - off * step, c0, cost.mean(axis=0, dtype=np.float64)
 
 
-def _check_options(criterion, passes, apodization, fmc_gain, confidence, window, min_visible):
+def _check_options(criterion, passes, apodization, fmc_gain, confidence, window, min_visible,
+                   one_pass_confidence=0.02):
     if criterion not in CRITERIA:
         raise ValueError(f"criterion={criterion!r} must be one of {CRITERIA}")
     if apodization not in APODIZATIONS:
@@ -66,8 +72,9 @@ def _check_options(criterion, passes, apodization, fmc_gain, confidence, window,
         raise ValueError(f"passes={passes!r} must be an integer >= 1 (1: Algorithm 1, 2: two-pass)")
     if not (np.isfinite(fmc_gain) and fmc_gain >= 0):
         raise ValueError(f"fmc_gain={fmc_gain!r} must be a finite number >= 0")
-    if not 0 < confidence <= 1:
-        raise ValueError(f"confidence={confidence!r} must be in (0, 1] (ratio of minimum to mean cost)")
+    for name, value in (("confidence", confidence), ("one_pass_confidence", one_pass_confidence)):
+        if not 0 < value <= 1:
+            raise ValueError(f"{name}={value!r} must be in (0, 1] (ratio of minimum to mean cost)")
     if not isinstance(window, (int, np.integer)) or window < 1:
         raise ValueError(f"window={window!r} must be an integer >= 1 (shear steps, Algorithm 1's w)")
     if not 0 < min_visible <= 1:
@@ -81,8 +88,8 @@ def region_margin(disparity_range, grid, passes) -> int:
 
 
 def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, criterion="fmc",
-                    passes=2, occlusion=True, fmc_gain=1.0, apodization="none", confidence=0.02,
-                    window=3, variance_threshold=1e-6, min_visible=0.1):
+                    passes=2, occlusion=True, fmc_gain=1.0, apodization="none", confidence=0.3,
+                    window=3, variance_threshold=1e-6, min_visible=0.1, one_pass_confidence=0.02):
     """Depth field of all views on one (t, s) region of the image.
 
     Parameters
@@ -103,7 +110,7 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
     disparity : float32 ndarray (nv, nu, t1 − t0, s1 − s0)
         Pixels per view step, HCI sign.
     """
-    _check_options(criterion, passes, apodization, fmc_gain, confidence, window, min_visible)
+    _check_options(criterion, passes, apodization, fmc_gain, confidence, window, min_visible, one_pass_confidence)
     ds = disparities(disparity_range, steps)
     nv, nu = grid
     h, w = size
@@ -136,7 +143,7 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
               base if base is not None else dummy, base is not None, need, out, vout)
 
     if passes == 1:
-        _one_pass(run, ds, cost, var, claims, g, grid, size, occlusion, confidence, window,
+        _one_pass(run, ds, cost, var, claims, g, grid, size, occlusion, one_pass_confidence, window,
                   variance_threshold)
     else:
         run(ds, False, None, cost, var)
@@ -153,8 +160,9 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
         settled = np.zeros(shape[1:], bool)
         for _ in range(passes - 1):
             d_star, cmin, cmean = refine_minimum(cost, ds)
-            new = ~settled & (cmean > 0) & (cmin <= confidence * cmean)
-            claim_rays(claims, g[0], g[2], np.where(new, d_star, np.nan), g[0], g[2], vc, uc, h, w)
+            candidate = ~settled & (cmean > 0) & (cmin <= confidence * cmean)
+            new = claim_nearest_first(claims, g[0], g[2], np.where(candidate, d_star, np.nan), g[0], g[2], vc, uc,
+                                      h, w, CLAIM_TOLERANCE, REACH)
             settled |= new
             if not occlusion:
                 break
@@ -227,7 +235,8 @@ def _load_grey(load, grid, size, g, m, axis):
 
 
 def estimate(lf, *, disparity_range, steps, criterion="fmc", passes=2, occlusion=True, fmc_gain=1.0,
-             apodization="none", confidence=0.02, window=3, variance_threshold=1e-6, min_visible=0.1):
+             apodization="none", confidence=0.3, window=3, variance_threshold=1e-6, min_visible=0.1,
+             one_pass_confidence=0.02):
     """Depth field D[v, u, t, s] of a light field by EPI shears (thesis Sect. 6.3.1).
 
     Parameters
@@ -251,8 +260,13 @@ def estimate(lf, *, disparity_range, steps, criterion="fmc", passes=2, occlusion
     apodization : {"none", "hann"}
         f_apod over the views.
     confidence : float in (0, 1]
-        A point is settled when its minimum cost ≤ confidence × its mean cost
-        over the shears (Algorithm 1: over the shears swept so far).
+        Two-pass algorithm: a point is a candidate to settle when its minimum
+        cost ≤ confidence × its mean cost over the shears; candidates claim
+        their rays nearest first, and one whose rays a nearer point already
+        owns is not settled (:func:`~stages.depth.occlusion.claim_nearest_first`).
+    one_pass_confidence : float in (0, 1]
+        Algorithm 1: a held minimum settles when it is ≤ one_pass_confidence ×
+        the mean cost over the shears swept so far.
     window : int
         Algorithm 1's w: steps a minimum must hold.
     variance_threshold : float
@@ -295,4 +309,5 @@ def estimate(lf, *, disparity_range, steps, criterion="fmc", passes=2, occlusion
         lambda v, u, a, b, c, d: lf[v, u, a:b, c:d], grid=(nv, nu), size=(h, w), region=(0, h, 0, w),
         axis=axis, disparity_range=disparity_range, steps=steps, criterion=criterion, passes=passes,
         occlusion=occlusion, fmc_gain=fmc_gain, apodization=apodization, confidence=confidence,
-        window=window, variance_threshold=variance_threshold, min_visible=min_visible)
+        window=window, variance_threshold=variance_threshold, min_visible=min_visible,
+        one_pass_confidence=one_pass_confidence)

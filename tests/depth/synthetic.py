@@ -43,11 +43,14 @@ def plane_lf(d, *, grid=(5, 5), size=(32, 32), seed=0):
     return lf, np.full((nv, nu, *size), d, np.float32)
 
 
-def two_plane_lf(d_near, d_far, *, grid=(5, 5), size=(32, 32), box=None, seed=1):
+def two_plane_lf(d_near, d_far, *, grid=(5, 5), size=(32, 32), box=None, seed=1, supersample=1):
     """A near textured square over a far textured plane, with exact occlusion and true disparity.
 
     ``box`` = (t0, t1, s0, s1) is the near square in centre-view pixels
-    (default: the middle third).
+    (default: the middle third). ``supersample`` = n averages n×n rays per
+    pixel (box filter), so pixels on the square's edge are mixed colours, as
+    in a rendered or photographed light field; the true disparity is that of
+    the pixel's centre ray.
     """
     nv, nu = grid
     h, w = size
@@ -56,13 +59,19 @@ def two_plane_lf(d_near, d_far, *, grid=(5, 5), size=(32, 32), box=None, seed=1)
         box = (h / 3, 2 * h / 3, w / 3, 2 * w / 3)
     near, far = texture(seed), texture(seed + 100)
     t, s = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
-    lf = np.empty((nv, nu, h, w, 3), np.float32)
+    offsets = (np.arange(supersample) + 0.5) / supersample - 0.5
+    lf = np.zeros((nv, nu, h, w, 3), np.float32)
     gt = np.empty((nv, nu, h, w), np.float32)
+
+    def inside(qt, qs):
+        return (qt >= box[0] - 0.5) & (qt < box[1] - 0.5) & (qs >= box[2] - 0.5) & (qs < box[3] - 0.5)
+
     for v in range(nv):
         for u in range(nu):
-            qt, qs = t - d_near * (vc - v), s - d_near * (uc - u)
-            inside = (qt >= box[0] - 0.5) & (qt < box[1] - 0.5) & (qs >= box[2] - 0.5) & (qs < box[3] - 0.5)
-            far_img = far(t - d_far * (vc - v), s - d_far * (uc - u))
-            lf[v, u] = np.where(inside[..., None], near(qt, qs), far_img)
-            gt[v, u] = np.where(inside, d_near, d_far)
+            for ot in offsets:
+                for os_ in offsets:
+                    qt, qs = t + ot - d_near * (vc - v), s + os_ - d_near * (uc - u)
+                    far_img = far(t + ot - d_far * (vc - v), s + os_ - d_far * (uc - u))
+                    lf[v, u] += np.where(inside(qt, qs)[..., None], near(qt, qs), far_img) / supersample**2
+            gt[v, u] = np.where(inside(t - d_near * (vc - v), s - d_near * (uc - u)), d_near, d_far)
     return lf, gt

@@ -139,3 +139,26 @@ def test_stage_needs_a_disparity_range():
     node = NodeView.from_numpy({"lightfield": lf}, {"baseline": 0.01, "focal_length_px": 40.0})
     with pytest.raises(ValueError, match="disparity_range"):
         STAGE.plan({"lightfield": node}, Params())
+
+
+@pytest.mark.parametrize("criterion", ["fmc", "variance"])
+@pytest.mark.parametrize("width", [2, 3])
+def test_thin_bar_and_the_wall_behind_it_both_right(criterion, width):
+    # A bar `width` px wide (d = 1) over a wall (d = -0.5), 4x4 rays per pixel so the bar's edge pixels
+    # are mixed colours. Every ray of every view (border excluded), the wall's occluded band included,
+    # within 0.07 px: > 99 %. Settling by the minimum/mean ratio alone (claim_rays at confidence 0.3)
+    # measured 16-27 % of the wall rays wrong here: wall points whose plane at a too-near shear avoided
+    # the bar settled and claimed the wall's rays.
+    lf, gt = two_plane_lf(1.0, -0.5, size=(32, 32), box=(-10, 42, 15, 15 + width), seed=3, supersample=4)
+    d = estimate(lf, disparity_range=(-1.0, 1.5), steps=26, criterion=criterion)
+    err = np.abs(d - gt)[:, :, BORDER:-BORDER, BORDER:-BORDER]
+    bar = gt[:, :, BORDER:-BORDER, BORDER:-BORDER] == 1.0
+    assert bar.sum() > 500
+    assert np.mean(err[bar] > 0.07) < 0.01
+    assert np.mean(err[~bar] > 0.07) < 0.01
+
+
+def test_bad_one_pass_confidence():
+    lf, _ = plane_lf(0.1, size=(8, 8))
+    with pytest.raises(ValueError, match="one_pass_confidence"):
+        estimate(lf, disparity_range=(-1.0, 1.0), steps=8, one_pass_confidence=0.0)

@@ -141,3 +141,30 @@ def test_claim_within_reach_removes_a_sample():
     plane = grey[:, :, 10, 10].astype(np.float64)
     np.testing.assert_allclose(outs[0.0], plane.var(), rtol=1e-5)  # nothing removed
     np.testing.assert_allclose(outs[1.0], np.delete(plane.ravel(), 0).var(), rtol=1e-5)  # view (0, 0) left out
+
+
+def test_nearest_first_claims_skip_a_candidate_a_nearer_point_occludes():
+    from stages.depth.occlusion import claim_nearest_first
+    # 3x3 views, 12x12 pixels. Near point p at (5, 5), d = 1; q at (5, 7), d = -1: in view (1, 0) q is
+    # seen at column 7 - 1 = 6 and p at 5 + 1 = 6, the same ray, so p occludes q there. r at (2, 2),
+    # d = -1, shares no ray with p. Nearest first: p claims, q is refused, r claims; the array order
+    # of the candidates does not matter.
+    disp = np.full((12, 12), np.nan)
+    disp[5, 5], disp[5, 7], disp[2, 2] = 1.0, -1.0, -1.0
+    for flip in (False, True):
+        claims = no_claims((3, 3, 12, 12))
+        d = disp[::-1, ::-1].copy() if flip else disp
+        acc = claim_nearest_first(claims, 0, 0, d, 0, 0, 1.0, 1.0, 12, 12, 0.1, 0.0)
+        acc = acc[::-1, ::-1] if flip else acc
+        assert acc[5, 5] and acc[2, 2] and not acc[5, 7]
+        assert acc.sum() == 3 - 1
+    # A point that only touches its own level (claim within the tolerance) is not refused.
+    claims = no_claims((3, 3, 12, 12))
+    disp2 = np.full((12, 12), np.nan)
+    disp2[5, 5], disp2[5, 7] = 1.0, 1.05
+    acc = claim_nearest_first(claims, 0, 0, disp2, 0, 0, 1.0, 1.0, 12, 12, 0.1, 1.0)
+    assert acc[5, 5] and acc[5, 7]
+    # The refused point claimed nothing: its rays stay with their owners (or unclaimed).
+    claims = no_claims((3, 3, 12, 12))
+    claim_nearest_first(claims, 0, 0, disp, 0, 0, 1.0, 1.0, 12, 12, 0.1, 0.0)
+    assert claims[1, 1, 5, 7] == -np.inf and claims[1, 0, 5, 6] == 1.0
