@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from stages.contract import ArraySpec, Input, Plan, Stage
-from stages.holo.pose import camera_pose, max_pixel_sine, pixel_direction_cosines
+from stages.holo.pose import camera_pose, max_pixel_sine
 from stages.holo.reconstruct import reconstruct
 from stages.holo.wavecam import APERTURE_SHAPES, APODIZATIONS, form_image, pupil
 from stages.optics.sampling import crop_or_pad
@@ -193,11 +193,9 @@ def render_image(node, arr, is_real, cam, params):
     res = (h * ss, w * ss)
     pp = (cam.principal_point[0] * ss + (ss - 1) / 2, cam.principal_point[1] * ss + (ss - 1) / 2)
     f_px = cam.focal_length_px * ss
-    alpha, beta = pixel_direction_cosines(res, f_px, pp)
-    # Solid angle (in direction-cosine area) per source at each pixel: the light field's rays are
-    # uniform in tan(theta), so their density in (alpha, beta) grows as 1/cos^3 off axis.
-    cos3 = (1 - alpha ** 2 - beta ** 2) ** 1.5
-    solid = float(attrs.get("source_solid_angle", 1.0 / cam.focal_length_px ** 2)) * cos3
+    # Solid angle per source in normalised image coordinates (the light field's rays are uniform
+    # in tan(theta), as are the pixels): one source per light-field pixel.
+    solid = float(attrs.get("source_solid_angle", 1.0 / cam.focal_length_px ** 2))
     sin_max = max_pixel_sine(res, f_px, pp)
     n = int(np.ceil(cam.aperture / pitch))
     n += n % 2
@@ -219,8 +217,8 @@ def render_image(node, arr, is_real, cam, params):
                     block = reconstruct(block, attrs=attrs, wavelength=lam, rows=rows, cols=cols, shape=shape)
                 return block
             field = aperture_field(read, shape, pitch, lam, cam.pose, n, sin_max)
-            images[k, c] = form_image(field, quadrant, w2, pitch=pitch, wavelength=lam, alpha=alpha, beta=beta,
-                                      focal_length_px=f_px, solid_angle=solid, overwrite=True)
+            images[k, c] = form_image(field, quadrant, w2, pitch=pitch, wavelength=lam, resolution=res,
+                                      principal_point=pp, focal_length_px=f_px, solid_angle=solid, overwrite=True)
     sets = int(attrs.get("sets", 1))
     iterations = int(attrs.get("iterations", n_k // sets if sets else 1))
     if sets * iterations != n_k:

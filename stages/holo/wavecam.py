@@ -2,16 +2,15 @@
 
 U(P') on the aperture -> aperture mask and cosine apodization -> thin lens
 L = exp(-i k sqrt(x^2 + y^2 + f^2)) (Eq. 4.8, image plane at infinity) -> FFT (plane-wave
-decomposition) -> intensities at the direction cosines of the pixels (Eq. 4.6, bilinear).
+decomposition) -> intensities integrated over the pixels' footprints (Eq. 4.6).
 The lens, mask and window are those of :mod:`stages.optics.camera`.
 
-Radiometry: with the intensity scaled by Omega_src p^2 / (lambda^2 sum w^2), a point source
-whose wave reaches the aperture with amplitude sqrt(I) contributes I Omega_src / Omega_px
-summed over the image, so a surface with one source per solid angle Omega_src renders at
-its ray intensity I. Omega_src is measured in direction-cosine area: the light field's pixel
-solid angle cos^3(theta) / f_px^2 (``source_solid_angle`` = 1/f_px^2 is stored by the hologram
-stage; without it one source per render pixel is assumed). Pixel values are averages of the
-spectrum intensity over the pixel (box of 1/f_px), not point samples.
+Radiometry: a pixel reads the spectrum energy of the directions imaged onto it (Eq. 4.6), scaled by Omega_src f_px^2 / (M^2 sum w^2) (M the FFT size, w the pupil
+weights). By Parseval a point source whose wave reaches the aperture with amplitude sqrt(I)
+then contributes I Omega_src / Omega_px summed over the image, Omega_px = 1/f_px^2 being a
+pixel's area in normalised image coordinates; a surface with one source per Omega_src renders
+at its ray intensity I. ``source_solid_angle`` = 1/f_px^2 of the light field is stored by the
+hologram stage (without it one source per render pixel is assumed).
 """
 
 from __future__ import annotations
@@ -23,7 +22,6 @@ from functools import partial
 import numba
 import numpy as np
 import scipy.fft
-from scipy.ndimage import map_coordinates, uniform_filter1d
 
 from stages.optics.cache import TransferCache
 from stages.optics.camera import aperture_mask, apodization as cosine_window, thin_lens
@@ -33,8 +31,6 @@ APODIZATIONS = ("cosine", "none")
 #: Pupils of recent cameras (the views of one workflow share lens and aperture): 128 MiB holds
 #: three wavelengths of a 4096-sample aperture.
 PUPIL_CACHE = TransferCache(max_bytes=128 * 2**20)
-#: Widest pixel box (spectrum bins) integrated per pixel; wider boxes filter the whole spectrum.
-_MAX_PIXEL_TAPS = 5
 
 
 def pupil(n, *, pitch, wavelength, focal_length, aperture, shape="circular", apodization="cosine"):
@@ -128,101 +124,116 @@ def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
     return scipy.fft.next_fast_len(min(max(n, need), max(n, limit)))
 
 
-def box_kernel(width):
-    """1-D box of (fractional) ``width`` samples, centred, partial end weights, sum 1.
-
-    Boxes wider than 3 samples use the nearest odd integer width.
-    """
-    if width <= 1:
-        return np.ones(1)
-    if width > 3:
-        size = 2 * int(round((width - 1) / 2)) + 1
-        return np.full(size, 1.0 / size)
-    half = int(math.ceil(width / 2 - 0.5))
-    i = np.arange(-half, half + 1)
-    weights = np.clip(np.minimum(i + 0.5, width / 2) - np.maximum(i - 0.5, -width / 2), 0, None)
-    return weights / weights.sum()
-
-
-@numba.njit(inline="always")
-def _tap(box, a, frac, index, size, shift):
-    """Weight of tap ``a`` of a box convolved with the bilinear pair (1 - frac, frac); the shifted
-    spectrum index of bin ``index`` (-1 outside the spectrum)."""
-    nb = box.size
-    w = ((1 - frac) * box[a] if a < nb else 0.0) + (frac * box[a - 1] if a > 0 else 0.0)
-    if index < 0 or index >= size:
-        return w, -1
-    index += shift
-    return w, index - size if index >= size else index
-
-
-@numba.njit(parallel=True, cache=True)
-def _sample_boxed(spec, shift, rows, cols, box, out):
-    # out[p] = bilinear sample at (rows[p], cols[p]) of B * |S|^2, S[k] = spec[(k + shift) % size],
-    # B the separable box, zero outside the spectrum (and 0 for samples outside it). Box and
-    # bilinear weights combine into one separable kernel of box.size + 1 taps per axis.
+@numba.njit(cache=True)
+def _splat(spec, r0, r1, c0, c1, scale, cs, ct, f, out):
+    # Every bin of the centred rows r0..r1 / columns c0..c1 adds its energy to the pixel(s) its
+    # direction falls on: split between at most two pixels per axis by the overlap of the bin's
+    # extent (mapped into pixels with the local Jacobian) with the pixels' unit intervals.
     size = spec.shape[0]
-    hb = box.size // 2
-    for p in numba.prange(rows.size):
-        r, c = rows[p], cols[p]
-        if not (r >= 0 and r <= size - 1 and c >= 0 and c <= size - 1):
-            out[p] = 0
-            continue
-        r0, c0 = int(math.floor(r)), int(math.floor(c))
-        acc = 0.0
-        for a in range(box.size + 1):
-            wa, ys = _tap(box, a, r - r0, r0 - hb + a, size, shift)
-            if ys < 0:
+    h, w = out.shape
+    for i in range(r0, r1):
+        beta = (i - size // 2) / scale
+        iy = (i - size // 2) % size
+        for j in range(c0, c1):
+            alpha = (j - size // 2) / scale
+            g2 = 1.0 - alpha * alpha - beta * beta
+            if g2 <= 1e-12:
                 continue
-            t = 0.0
-            for b in range(box.size + 1):
-                wb, xs = _tap(box, b, c - c0, c0 - hb + b, size, shift)
-                if xs >= 0:
-                    v = spec[ys, xs]
-                    t += wb * (v.real * v.real + v.imag * v.imag)
-            acc += wa * t
-        out[p] = acc
+            g = math.sqrt(g2)
+            v = spec[iy, (j - size // 2) % size]
+            e = v.real * v.real + v.imag * v.imag
+            if e == 0.0:
+                continue
+            s = cs - f * alpha / g
+            t = ct + f * beta / g
+            hs = 0.5 * f * (1.0 - beta * beta) / (g2 * g * scale)
+            ht = 0.5 * f * (1.0 - alpha * alpha) / (g2 * g * scale)
+            ks = int(math.floor(s - hs + 0.5))
+            kt = int(math.floor(t - ht + 0.5))
+            ws0 = min(1.0, (ks + 0.5 - (s - hs)) / (2 * hs))
+            wt0 = min(1.0, (kt + 0.5 - (t - ht)) / (2 * ht))
+            for a in range(2):
+                tt = kt + a
+                wt = wt0 if a == 0 else 1.0 - wt0
+                if wt <= 0.0 or tt < 0 or tt >= h:
+                    continue
+                for b in range(2):
+                    ss = ks + b
+                    ws = ws0 if b == 0 else 1.0 - ws0
+                    if ws <= 0.0 or ss < 0 or ss >= w:
+                        continue
+                    out[tt, ss] += e * wt * ws
 
 
-def pixel_samples(spec, *, pitch, wavelength, alpha, beta, width):
-    """Pixel values from the unshifted spectrum ``spec`` (size, size) of the pupil field.
+def pixel_samples(spec, *, pitch, wavelength, resolution, focal_length_px, principal_point=None):
+    """Spectrum energy falling on each pixel, from the unshifted spectrum ``spec`` (size, size).
 
-    The spectrum intensity |spec|^2 is averaged over a pixel's footprint (a separable box of
-    ``width`` bins, :func:`box_kernel`) and sampled bilinearly at the direction cosines
-    (alpha, beta) of the pixels: bin (iy, ix) of the centred spectrum is the frequency
-    ((iy - M//2), (ix - M//2)) / (M p), i.e. direction cosine lambda times that (Sect. 4.4.1).
-    Pixel values are then integrals over the pixel (Eq. 4.6's "weighted sum of the directional
-    cosines") rather than point samples, which would over-read narrow spots at pixel centres.
+    Parameters
+    ----------
+    spec : ndarray, shape (size, size)
+        FFT of the pupil field; bin (iy, ix) of the centred spectrum is the frequency
+        ((iy - M//2), (ix - M//2)) / (M p), i.e. direction cosines (alpha, beta) = lambda times
+        that (Sect. 4.4.1).
+    resolution, focal_length_px, principal_point
+        The pixel grid (:func:`stages.holo.pose.pixel_direction_cosines`): a plane wave with
+        direction cosines (alpha, beta) is imaged at x_n = -alpha / gamma, y_n = -beta / gamma,
+        pixel (t, s) = (c_t - f y_n, c_s + f x_n) (Eq. 4.6).
+
+    Returns
+    -------
+    ndarray, shape resolution
+        The summed |spec|^2 of the bins whose directions fall on each pixel.
+
+    Notes
+    -----
+    Each bin is mapped onto the image (Eq. 4.6) and its energy shared between the (at most two
+    per axis) pixels its extent overlaps, the extent being one bin mapped with the local
+    Jacobian of the direction-cosine -> pixel map. Every bin that lands in the image is counted
+    exactly once, whatever the number of bins per pixel (>= 2, :func:`fft_size`) and however far
+    off axis: a box of the on-axis pixel width read off-axis points up to 1.6 times (the cells
+    shrink by ~cos^3 there) and, as whole taps shifted bilinearly, misweighed bins by up to
+    +-7 % at non-integer widths. Directions beyond the sampled band do not reach the image.
     """
     size = spec.shape[0]
+    h, w = resolution
+    cs, ct = principal_point if principal_point is not None else ((w - 1) / 2, (h - 1) / 2)
+    f = float(focal_length_px)
     scale = size * pitch / wavelength
-    rows = np.ascontiguousarray((beta * scale + size // 2).ravel())
-    cols = np.ascontiguousarray((alpha * scale + size // 2).ravel())
-    box = box_kernel(width)
-    out = np.empty(rows.size, np.float64)
-    if box.size <= _MAX_PIXEL_TAPS:
-        _sample_boxed(spec, size - size // 2, rows, cols, box, out)
-    else:
-        # Wide boxes: a running mean over the whole centred intensity (O(1) per bin).
-        inten = scipy.fft.fftshift(spec.real ** 2 + spec.imag ** 2)
-        for axis in (0, 1):
-            inten = uniform_filter1d(inten, box.size, axis=axis, mode="constant")
-        out = map_coordinates(inten, np.stack([rows, cols]), order=1, mode="constant")
-    return out.reshape(alpha.shape)
+    # Bins whose directions can reach the image: the direction cosines of the pixel edges.
+    xn = (np.array([-0.5, w - 0.5]) - cs) / f
+    yn = -(np.array([-0.5, h - 0.5]) - ct) / f
+    x_lo, x_hi, y_lo, y_hi = xn.min(), xn.max(), yn.min(), yn.max()
+    # |alpha| grows with |x_n| and falls with |y_n|: its extremes lie on the image's edges.
+    ys = np.concatenate([[y_lo, y_hi], [0.0] if y_lo < 0 < y_hi else []])
+    xs = np.concatenate([[x_lo, x_hi], [0.0] if x_lo < 0 < x_hi else []])
+    xx, yy = np.meshgrid(xs, ys)
+    norm = np.sqrt(xx ** 2 + yy ** 2 + 1)
+    alpha, beta = -xx / norm, -yy / norm
+    margin = 2
+    r0 = int(np.clip(np.floor(beta.min() * scale) + size // 2 - margin, 0, size))
+    r1 = int(np.clip(np.ceil(beta.max() * scale) + size // 2 + margin + 1, r0, size))
+    c0 = int(np.clip(np.floor(alpha.min() * scale) + size // 2 - margin, 0, size))
+    c1 = int(np.clip(np.ceil(alpha.max() * scale) + size // 2 + margin + 1, c0, size))
+    out = np.zeros((h, w), np.float64)
+    _splat(spec, r0, r1, c0, c1, scale, float(cs), float(ct), f, out)
+    return out
 
 
-def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, alpha, beta, focal_length_px, solid_angle,
-               overwrite=False):
+def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, resolution, principal_point, focal_length_px,
+               solid_angle, overwrite=False):
     """Intensity image (h, w) float32 of an aperture field (all steps of Sect. 4.4.1).
 
-    ``pupil_quadrant`` and ``w2`` come from :func:`pupil` for the field's (n, n) grid;
-    ``overwrite=True`` lets the field's buffer be reused (its content is then lost).
+    ``pupil_quadrant`` and ``w2`` come from :func:`pupil` for the field's (n, n) grid; the pixel
+    grid is ``resolution``, ``principal_point`` (c_s, c_t), ``focal_length_px``; ``solid_angle``
+    is the solid angle per source in the image plane's normalised coordinates (1/f_px^2 of the
+    light field that made the hologram). ``overwrite=True`` lets the field's buffer be reused
+    (its content is then lost).
     """
     n = field.shape[0]
     size = fft_size(n, pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px)
     g = apply_pupil(field, pupil_quadrant, size=size, overwrite=overwrite)
     spec = scipy.fft.fft2(g, overwrite_x=True, workers=2)
     del g
-    img = pixel_samples(spec, pitch=pitch, wavelength=wavelength, alpha=alpha, beta=beta,
-                        width=size * pitch / (wavelength * focal_length_px))
-    return (img * (solid_angle * pitch ** 2 / (wavelength ** 2 * max(w2, 1e-30)))).astype(np.float32)
+    img = pixel_samples(spec, pitch=pitch, wavelength=wavelength, resolution=resolution,
+                        focal_length_px=focal_length_px, principal_point=principal_point)
+    return (img * (solid_angle * focal_length_px ** 2 / (float(size) ** 2 * max(w2, 1e-30)))).astype(np.float32)

@@ -3,39 +3,62 @@
 import numpy as np
 import pytest
 import scipy.fft
-from scipy.ndimage import convolve1d, map_coordinates
 
-from stages.holo.wavecam import apply_pupil, box_kernel, pixel_samples, pupil
+from stages.holo.pose import pixel_direction_cosines
+from stages.holo.wavecam import apply_pupil, pixel_samples, pupil
 from stages.optics.camera import aperture_mask, apodization, thin_lens
 
 P, LAM, F = 4e-6, 500e-9, 0.1
 
 
-def test_box_kernel_weights():
-    assert np.allclose(box_kernel(0.7), [1.0])
-    assert np.allclose(box_kernel(2.0), [0.25, 0.5, 0.25])
-    assert np.allclose(box_kernel(2.6), np.array([0.8, 1.0, 0.8]) / 2.6)
-    assert np.allclose(box_kernel(5.2), np.full(5, 0.2))     # wide: nearest odd integer width
+def _bin_pixels(size, scale, res, f_px, pp):
+    """Independent reference: the pixel (t, s) (floats) each centred bin's direction is imaged at."""
+    k = (np.arange(size) - size // 2) / scale
+    beta, alpha = np.meshgrid(k, k, indexing="ij")
+    g = np.sqrt(np.clip(1 - alpha ** 2 - beta ** 2, 1e-12, None))
+    cs, ct = pp if pp is not None else ((res[1] - 1) / 2, (res[0] - 1) / 2)
+    return ct + f_px * beta / g, cs - f_px * alpha / g
 
 
-@pytest.mark.parametrize("size", [64, 63])
-@pytest.mark.parametrize("width", [0.7, 2.0, 2.6, 3.97, 5.5, 9.0])
-def test_pixel_samples_are_bilinear_samples_of_the_box_filtered_intensity(size, width):
-    # Reference: centre the spectrum, |.|^2, separable box (zero outside), bilinear lookup at the
-    # pixels' bins; the fused kernel (boxes up to 5 taps) and the wide-box path must agree with it.
-    rng = np.random.default_rng(5)
+@pytest.mark.parametrize("f_px,pp", [(44.4, None), (44.4, (12.3, 25.0)), (30.0, (15.0, 12.0))])
+def test_pixel_samples_count_every_bin_in_the_image_once(f_px, pp):
+    # Energy of a random spectrum: the image holds exactly the bins whose directions land on it
+    # (away from the image's edge, where a bin's extent straddles it), each bin at its own pixel.
+    res, size, lam, pitch = (32, 40), 255, 1.0, 1.0 / (2 * 0.7)
+    scale = size * pitch / lam
+    rng = np.random.default_rng(3)
     spec = (rng.standard_normal((size, size)) + 1j * rng.standard_normal((size, size))).astype(np.complex64)
-    alpha = rng.uniform(-0.07, 0.07, (9, 11))     # band edge lambda / (2 p) = 0.0625: some outside
-    beta = rng.uniform(-0.07, 0.07, (9, 11))
+    img = pixel_samples(spec, pitch=pitch, wavelength=lam, resolution=res, focal_length_px=f_px, principal_point=pp)
     inten = scipy.fft.fftshift(np.abs(spec.astype(np.complex128)) ** 2)
-    k = box_kernel(width)
-    filt = convolve1d(convolve1d(inten, k, axis=0, mode="constant"), k, axis=1, mode="constant")
-    scale = size * P / LAM
-    want = map_coordinates(filt, [beta.ravel() * scale + size // 2, alpha.ravel() * scale + size // 2],
-                           order=1, mode="constant").reshape(alpha.shape)
-    got = pixel_samples(spec, pitch=P, wavelength=LAM, alpha=alpha, beta=beta, width=width)
-    assert np.allclose(got, want, rtol=1e-5, atol=1e-5 * want.max())
-    assert (got == 0).any()                        # directions beyond the sampled band read 0
+    t, s = _bin_pixels(size, scale, res, f_px, pp)
+    inside = (t > 0.5) & (t < res[0] - 1.5) & (s > 0.5) & (s < res[1] - 1.5)
+    straddle = (t > -1) & (t < res[0]) & (s > -1) & (s < res[1]) & ~inside     # bin extents < 0.5 px
+    assert inten[inside].sum() <= img.sum() <= inten[inside].sum() + inten[straddle].sum()
+    # A bin whose extent lies inside one pixel is counted there alone: compare interior pixels
+    # with a nearest-pixel histogram; the bins near pixel borders are shared, so only the
+    # totals over 4x4 blocks (sharing happens across their borders too) are compared loosely.
+    want = np.zeros(res)
+    np.add.at(want, (np.floor(t[inside] + 0.5).astype(int), np.floor(s[inside] + 0.5).astype(int)), inten[inside])
+    block = lambda x: x[4:28, 4:36].reshape(6, 4, 8, 4).sum(axis=(1, 3))
+    assert np.allclose(block(img), block(want), rtol=0.1)
+
+
+@pytest.mark.parametrize("f_px,pp", [(44.4, None), (44.4, (12.3, 25.0)), (30.0, (15.0, 12.0))])
+def test_a_single_bin_is_shared_out_exactly_once(f_px, pp):
+    # Any bin under an interior pixel sums to 1 over the image (to rounding), on or off axis and
+    # for a non-integer number of bins per pixel; the old box of the on-axis pixel width read
+    # off-axis points up to 1.6 times.
+    res, size, lam, pitch = (32, 40), 257, 1.0, 1.0 / (2 * 0.7)
+    scale = size * pitch / lam
+    alpha, beta = pixel_direction_cosines(res, f_px, pp)
+    for i in range(1, res[0] - 1, 3):
+        for j in range(1, res[1] - 1, 3):
+            spec = np.zeros((size, size), np.complex64)
+            spec[int(round(beta[i, j] * scale)) % size, int(round(alpha[i, j] * scale)) % size] = 1.0
+            img = pixel_samples(spec, pitch=pitch, wavelength=lam, resolution=res, focal_length_px=f_px,
+                                principal_point=pp)
+            assert img.sum() == pytest.approx(1.0, abs=1e-12), (i, j)
+            assert np.unravel_index(img.argmax(), res) in {(i + a, j + b) for a in (-1, 0, 1) for b in (-1, 0, 1)}
 
 
 @pytest.mark.parametrize("shape,apod", [("circular", "cosine"), ("circular", "none"),
