@@ -9,6 +9,31 @@ values give the scene's depth extent for the depth-of-field fit.
 
 Output: ``lightfield`` [v, u, t, s, c] float32 with the team's light-field
 attrs, tiled over view rows; speckle sets add in intensity.
+
+Notes
+-----
+From directional bins to pixels (Eq. 4.6, :mod:`stages.inverse_ops.mapping`): each bin's
+energy goes to the pixels its direction falls in, with area weights that add up to one per
+bin, so the views conserve the sources' energy whatever the number of bins per pixel. The
+former mapping (a triangle low-pass of the centre pixel's width in bins, then a bilinear read
+at each pixel, times the analytic bins-per-pixel Jacobian) was no partition of unity where the
+width differs: towards the oblique borders of the wide views of the round-trip benchmark a
+pixel spans cos^3 fewer bins (2.2 instead of 4), so the fixed triangle reached 1.8 px and
+counted the light twice over (a single in-focus source at the far border of an outer view kept
+34 % of its energy on its pixel and 75 % in the image; now 72 % and 92 %). Together with the
+single axial lens, which leaves points seen at theta off the axis defocused by
+a (1 - cos^3 theta) / Z_f (zone lenses now), this made the outer rows and columns 15-25 % too
+dark and blurred the views (round trip, GT depth, 2 sets, snap off, oversampling 4:
+24.2 dB -> 37.4 dB mean PSNR; flat fields now come back within 2 %, borders included).
+
+Aperture: the default stays one tile (a = b). Measured on that round trip (same hologram,
+3 zones, no padding): a = 0.75 b 35.4 dB, 0.875 b 37.1, b 36.3, 1.1 b 34.0, 1.2 b 31.0 dB. Beyond
+b the aperture takes in the neighbouring tiles' sources (other views' rays); below it the
+diffraction spot grows as b / a while the defocus blur, a |d| / b px at disparity d, shrinks.
+The best width depends on the scene's disparities (a rule minimising the RMS of both blurs,
+sigma_defocus = 0.18 a |d| / b px for the cosine window and sigma_diffraction = lambda f_px / (2 a)
+px, gives 0.84 b at the background's |d| = 0.97 but 0.62 b at the range's largest |d| = 1.8,
+which measures worse), so no other default is justified by this one scene.
 """
 
 from __future__ import annotations
@@ -21,6 +46,7 @@ import numpy as np
 from stages.contract import ArraySpec, Input, Plan, Stage
 from stages.inverse_ops.geometry import (aperture_for_depth_of_field, aperture_for_resolution,
                                          pixel_directions, samples_for, view_centres)
+from stages.inverse_ops.mapping import padding_for, probe_centres, zones_for
 from stages.inverse_ops.stft import APODIZATIONS, aperture_origin
 from stages.inverse_ops.views import lightfield_views
 
@@ -32,7 +58,8 @@ MAX_APERTURE_GROWTH = 2.0
 #: grown up to the depth-of-field fit, App. A); "tile": one forward-mapping tile T_uv (the
 #: baseline), which sees exactly its view's sources; "auto": "tile" for a hologram made by the
 #: ``hologram`` stage (attr ``overlap``), else "depth_of_field". Measured on the Lambertian
-#: 9x9 round trip (2 sets, GT depth): tile 23.0 dB vs depth_of_field 16.9 dB mean PSNR -- at one
+#: 9x9 round trip (2 sets, GT depth, the former pixel mapping, snapped sources at oversampling 2):
+#: tile 23.0 dB vs depth_of_field 16.9 dB mean PSNR -- at one
 #: bin per pixel the neighbouring pixels' sources interfere (speckle), two bins per pixel and
 #: the low-pass average it out, and the extra defocus costs less than that.
 APERTURE_RULES = ("auto", "depth_of_field", "tile")
@@ -54,6 +81,8 @@ class Params:
     focus_distance: float = 0.0
     amplitude: str = "auto"
     edge_correction: bool = True
+    lens_zones: int = 0
+    padding: int = 0
     view_rows_per_tile: int = 1
 
     def __post_init__(self):
@@ -65,6 +94,10 @@ class Params:
             raise ValueError(f"inverse.aperture_rule={self.aperture_rule!r} must be one of {APERTURE_RULES}")
         if self.amplitude not in ("auto", "thesis", "unit"):
             raise ValueError(f"inverse.amplitude={self.amplitude!r} must be 'auto', 'thesis' or 'unit'")
+        if int(self.lens_zones) != self.lens_zones or self.lens_zones < 0:
+            raise ValueError(f"inverse.lens_zones={self.lens_zones!r} must be an integer >= 0 (0 = automatic)")
+        if int(self.padding) != self.padding or self.padding < 0:
+            raise ValueError(f"inverse.padding={self.padding!r} must be an integer >= 0 (0 = automatic)")
         if self.view_rows_per_tile < 1:
             raise ValueError(f"inverse.view_rows_per_tile={self.view_rows_per_tile} must be >= 1")
 
@@ -213,6 +246,32 @@ def _check_field_of_view(grid, baseline, resolution, f_px, z_f, pitch, lam):
             f"raise focal_length_px or use a hologram of finer pitch")
 
 
+def lens_zones_of(g, params):
+    """Zone lenses per axis: ``params.lens_zones``, else the fewest that keep every view's residual
+    aberration under :data:`stages.inverse_ops.mapping.ABERRATION_TOLERANCE` px (same for all tiles)."""
+    if params.lens_zones:
+        return int(params.lens_zones)
+    ys, xs = view_centres(g.grid, g.baseline)
+    return zones_for(aperture=g.aperture, resolution=g.resolution, focal_length_px=g.focal_length_px,
+                     focus_distance=g.focus_distance, centres=probe_centres(ys, xs), apodization=params.apodization)
+
+
+def paddings_of(g, params):
+    """FFT zero-padding factor per wavelength (1 where views read the spectrum by interpolation)."""
+    ys, xs = view_centres(g.grid, g.baseline)
+    out = []
+    for lam in g.wavelengths:
+        if g.samples * g.pitch / (lam * g.focal_length_px) <= 1.5:
+            out.append(1)
+        elif params.padding:
+            out.append(int(params.padding))
+        else:
+            out.append(padding_for(g.samples, pitch=g.pitch, wavelength=lam, resolution=g.resolution,
+                                   focal_length_px=g.focal_length_px, focus_distance=g.focus_distance,
+                                   centres=probe_centres(ys, xs)))
+    return out
+
+
 def plan(inputs, params) -> Plan:
     holo = inputs["hologram"]
     field = holo.arrays["field"]
@@ -233,7 +292,8 @@ def plan(inputs, params) -> Plan:
         "wavelengths": list(g.wavelengths), "aperture": g.aperture, "aperture_samples": g.samples,
         "angular_resolution": g.angular_resolution, "depth_range": list(g.depth_range),
         "speckle_sets": int(field.shape[0]), "apodization": params.apodization, "amplitude": g.amplitude,
-        "edge_correction": params.edge_correction,
+        "edge_correction": params.edge_correction, "lens_zones": lens_zones_of(g, params),
+        "padding": paddings_of(g, params),
     }
     spec = ArraySpec(shape=(nv, nu, h, w, c), dtype="float32", chunks=(rows, nu, h, w, c), kind="image",
                      tile_axes=(0,))
@@ -252,13 +312,16 @@ def kernel(tile, inputs, params):
     starts = [aperture_origin((0.0, ys[v]), g.samples, pitch=g.pitch, shape=g.shape)[0][0] for v in v_rows]
     r0, r1 = max(min(starts), 0), min(max(starts) + g.samples, g.shape[0])
     out = np.zeros(tile.shape("lightfield"), dtype=np.float32)
+    zones = lens_zones_of(g, params)
+    paddings = paddings_of(g, params)
     for ci, lam in enumerate(g.wavelengths):
         slab = field[:, ci, r0:r1, :] if r1 > r0 else np.zeros((field.shape[0], 0, g.shape[1]), np.complex64)
         out[..., ci] = lightfield_views(
             slab, pitch=g.pitch, wavelength=lam, hologram_shape=g.shape, grid=g.grid, baseline=g.baseline,
             resolution=g.resolution, focal_length_px=g.focal_length_px, focus_distance=g.focus_distance,
             aperture_samples=g.samples, view_rows=v_rows, row_offset=r0, apodization=params.apodization,
-            amplitude=g.amplitude, edge_correction=params.edge_correction)
+            amplitude=g.amplitude, edge_correction=params.edge_correction, lens_zones=zones,
+            padding=paddings[ci])
     return {"lightfield": out}
 
 

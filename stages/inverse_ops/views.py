@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.fft
 
 from stages.inverse_ops.geometry import pixel_directions, view_centres
+from stages.inverse_ops.mapping import (FOLD_REACH, bin_pixels, bin_widths, focus_points, fold, padding_for,
+                                        probe_centres, splat,
+                                        zone_centres, zone_kernels, zone_weights, zones_for)
 from stages.inverse_ops.stft import (aperture_kernel, aperture_origin, bin_coordinates, cut_aperture,
                                      edge_coverage, local_spectrum, radiometric_gain, sample_complex, sample_intensity,
-                                     spectral_intensity, window_energy)
+                                     window_energy)
 
 
 def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline, resolution,
                      focal_length_px, focus_distance, aperture_samples, view_rows=None, row_offset=0,
-                     apodization="cosine", amplitude="thesis", edge_correction=True, batch=16,
-                     workers=None):
+                     apodization="cosine", amplitude="thesis", edge_correction=True, lens_zones=0, padding=0,
+                     batch=16, workers=None):
     """Views LF[v, u, t, s] of one wavelength of a hologram, speckle sets summed in intensity.
 
     Parameters
@@ -36,10 +40,19 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     amplitude : {"thesis", "unit"}
         Source amplitude convention, see :func:`stft.radiometric_gain`.
     edge_correction : bool
-        Divide by :func:`stft.edge_coverage`: right when the hologram holds sources only
+        Divide by the edge coverage (:func:`mapping.splat_edge_coverage`,
+        :func:`stft.edge_coverage`): right when the hologram holds sources only
         inside the light field's field of view (as the forward mapping M makes it).
+    lens_zones : int
+        Zone lenses per axis (:mod:`stages.inverse_ops.mapping`); 0: the fewest whose
+        residual aberration stays below :data:`mapping.ABERRATION_TOLERANCE` px in
+        every view of ``view_rows`` (:func:`mapping.zones_for`).
+    padding : int
+        Zero-padding factor P of the apertures' FFTs (P n bins per axis, P^2 the cost) for
+        the splat; 0: the least that gives every pixel of every view of ``view_rows``
+        :data:`mapping.MIN_BINS_PER_PIXEL` bins per axis (:func:`mapping.padding_for`).
     batch : int
-        Apertures transformed per FFT call.
+        Spectra transformed per FFT call.
 
     Returns
     -------
@@ -50,50 +63,117 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     Notes
     -----
     For view (v, u) the aperture is centred on the camera position, multiplied
-    by the lens function L = exp(-ik r) focused at Z_f (Eq. 6.7) and the
-    window, and Fourier transformed (STFT, Eq. 6.5-6.6). Each pixel's
-    direction cosines (Eq. 4.6 in the brief's sheared-frustum convention) pick
-    a point of |S|^2 by bilinear interpolation; the k speckle sets add in
-    intensity (Sect. 6.3.2). The DFT's bin grid is shifted by a fraction of a
-    bin per view (a linear phase ramp on the aperture) so that the centre
-    pixel's direction falls on a bin: the pixels then sample the local
-    spectrum at their own directions rather than between bins. Apertures running past the hologram's border see
-    zeros there; the gain uses the window energy actually inside, so border
-    views keep their brightness.
+    by the window and the lens of each zone (Eq. 6.7, aimed at the zone's
+    focus-plane point) and Fourier transformed (STFT, Eq. 6.5-6.6). With more
+    than 1.5 bins per pixel (q = n p / (lambda f_px)) every bin's energy |S|^2,
+    summed over the k speckle sets (Sect. 6.3.2), is splatted bilinearly onto the
+    pixels around the continuous pixel position of its direction (Eq. 4.6
+    inverted, :func:`mapping.bin_pixels`) and divided by n^2 sum(w^2) (Parseval):
+    a partition of unity, so a source's energy is conserved whatever the number
+    of bins per pixel; the splat's triangle of one pixel each side is also the
+    low-pass of Sect. 6.3.2 / 4.4.5 that averages the finer speckle of the many
+    bins. With fewer bins per pixel each pixel reads the intensity bilinearly at
+    its direction, times the bins-per-pixel Jacobian (:func:`stft.radiometric_gain`).
+    Apertures running past the hologram's border see zeros there; the window
+    energy actually inside sets the gain, so border views keep their brightness.
     """
     nv, nu = grid
-    h, w = resolution
     n = int(aperture_samples)
     view_rows = list(range(nv)) if view_rows is None else list(view_rows)
     ys, xs = view_centres(grid, baseline)
-    kernel = aperture_kernel(n, pitch=pitch, wavelength=wavelength, focal_length=focus_distance,
-                             apodization=apodization)
     q = n * pitch / (wavelength * focal_length_px)
-    out = np.zeros((len(view_rows), nu, h, w), dtype=np.float32)
+    geo = dict(resolution=tuple(resolution), focal_length_px=focal_length_px, focus_distance=focus_distance)
+    if not lens_zones:
+        lens_zones = zones_for(aperture=n * pitch, centres=probe_centres(ys, xs), apodization=apodization, **geo)
+    view = _splat_view if q > 1.5 else _pull_view
+    axial = None
+    if q <= 1.5 and int(lens_zones) == 1:
+        # one lens on every aperture's axis (thesis Eq. 6.7), the same for all views: built once
+        axial = aperture_kernel(n, pitch=pitch, wavelength=wavelength, focal_length=focus_distance,
+                                apodization=apodization)[None]
+    if q > 1.5 and not padding:
+        padding = padding_for(n, pitch=pitch, wavelength=wavelength, centres=probe_centres(ys, xs), **geo)
+    out = np.zeros((len(view_rows), nu) + tuple(resolution), dtype=np.float32)
+    for i, v in enumerate(view_rows):
+        for u in range(nu):
+            origin, centre = aperture_origin((xs[u], ys[v]), n, pitch=pitch, shape=hologram_shape)
+            block, inside = cut_aperture(field, origin, n, row_offset=row_offset)
+            out[i, u] = view(block, centre, n=n, pitch=pitch, wavelength=wavelength, zones=int(lens_zones),
+                             energy=window_energy(n, inside, apodization), apodization=apodization,
+                             amplitude=amplitude, edge_correction=edge_correction, padding=max(int(padding), 1),
+                             batch=batch, workers=workers, kernels=axial, **geo)
+    return out
+
+
+def _zone_spectra(block, centre, *, n, pitch, wavelength, zones, resolution, focal_length_px, focus_distance,
+                  apodization, batch, workers, bins=None, kernels=None):
+    """|S|^2 summed over the sets, one (N, N) spectrum per zone lens (N = ``bins``, zero padding): (zones^2, N, N).
+
+    ``kernels`` (zones^2, n, n): given lens x window kernels instead of :func:`mapping.zone_kernels`.
+    """
+    bins = n if bins is None else int(bins)
+    if kernels is None:
+        tc, sc = zone_centres(resolution[0], zones), zone_centres(resolution[1], zones)
+        xt, yt = focus_points(np.repeat(tc, zones), np.tile(sc, zones), resolution=resolution,
+                              focal_length_px=focal_length_px, focus_distance=focus_distance)
+        kernels = zone_kernels(n, pitch=pitch, wavelength=wavelength, centre=centre, targets=list(zip(xt, yt)),
+                               focus_distance=focus_distance, apodization=apodization)
+    per = max(1, batch // max(block.shape[0], 1))
+    out = np.empty((len(kernels), bins, bins), np.float32)
+    for z in range(0, len(kernels), per):
+        spec = scipy.fft.fft2(block[None] * kernels[z:z + per, None], s=(bins, bins), workers=workers,
+                              overwrite_x=True)
+        out[z:z + per] = (np.square(spec.real) + np.square(spec.imag)).sum(axis=1)
+    return out
+
+
+def _splat_view(block, centre, *, n, pitch, wavelength, zones, resolution, focal_length_px, focus_distance,
+                energy, apodization, amplitude, edge_correction, padding, batch, workers, kernels=None):
+    """One view by the energy-conserving splat of every bin onto the pixels (q > 1.5 bins per pixel)."""
+    bins = n * padding
+    t, s, dist = bin_pixels(n, pitch=pitch, wavelength=wavelength, centre=centre, resolution=resolution,
+                            focal_length_px=focal_length_px, focus_distance=focus_distance, bins=bins)
+    spectra = _zone_spectra(block, centre, n=n, pitch=pitch, wavelength=wavelength, zones=zones,
+                            resolution=resolution, focal_length_px=focal_length_px, focus_distance=focus_distance,
+                            apodization=apodization, batch=batch, workers=workers, bins=bins)
+    if zones == 1:
+        energies = spectra[0].astype(np.float64)
+    else:
+        energies = sum(np.take_along_axis(spectra, k[None], axis=0)[0] * wk
+                       for k, wk in zone_weights(t, s, resolution, zones))
+    if amplitude == "thesis":
+        energies = energies * np.nan_to_num(dist) ** 2
+    elif amplitude != "unit":
+        raise ValueError(f"amplitude={amplitude!r} must be 'thesis' or 'unit'")
+    widths = bin_widths(t, s)
+    if edge_correction:
+        t, s = fold(t, resolution[0], FOLD_REACH), fold(s, resolution[1], FOLD_REACH)
+    return splat(energies, t, s, resolution, widths=widths) / (bins * bins * max(energy, 1e-30))
+
+
+def _pull_view(block, centre, *, n, pitch, wavelength, zones, resolution, focal_length_px, focus_distance,
+               energy, apodization, amplitude, edge_correction, padding, batch, workers, kernels=None):
+    """One view by bilinear reads of the intensity at each pixel's direction (q <= 1.5 bins per pixel)."""
+    h, w = resolution
+    q = n * pitch / (wavelength * focal_length_px)
+    alpha, beta, dist = pixel_directions(resolution, focal_length_px=focal_length_px,
+                                         focus_distance=focus_distance, centre=centre, dtype=np.float32)
+    mx, my = bin_coordinates(alpha, beta, n=n, pitch=pitch, wavelength=wavelength)
+    dx, dy = _fraction(mx[h // 2, w // 2]), _fraction(my[h // 2, w // 2])
+    block = block * (_ramp(n, dy)[:, None] * _ramp(n, dx)[None, :])
+    spectra = _zone_spectra(block, centre, n=n, pitch=pitch, wavelength=wavelength, zones=zones,
+                            resolution=resolution, focal_length_px=focal_length_px, focus_distance=focus_distance,
+                            apodization=apodization, batch=batch, workers=workers, kernels=kernels)
+    reads = np.stack([sample_intensity(spec, mx - dx, my - dy, bins_per_pixel=q) for spec in spectra])
+    if zones > 1:
+        tt, ss = np.meshgrid(np.arange(h, dtype=np.float64), np.arange(w, dtype=np.float64), indexing="ij")
+        reads = sum(np.take_along_axis(reads, k[None], axis=0) * wk for k, wk in zone_weights(tt, ss, resolution, zones))
+    gain = radiometric_gain(dist, n=n, pitch=pitch, wavelength=wavelength, focal_length_px=focal_length_px,
+                            focus_distance=focus_distance, energy=energy, amplitude=amplitude)
     coverage = 1.0
     if edge_correction:
         coverage = edge_coverage(n, q, h, apodization)[:, None] * edge_coverage(n, q, w, apodization)[None, :]
-    jobs = [(i, u) for i in range(len(view_rows)) for u in range(nu)]
-    for start in range(0, len(jobs), batch):
-        chunk = jobs[start:start + batch]
-        blocks, metas = [], []
-        for i, u in chunk:
-            origin, centre = aperture_origin((xs[u], ys[view_rows[i]]), n, pitch=pitch, shape=hologram_shape)
-            block, inside = cut_aperture(field, origin, n, row_offset=row_offset)
-            alpha, beta, dist = pixel_directions(resolution, focal_length_px=focal_length_px,
-                                                 focus_distance=focus_distance, centre=centre,
-                                                 dtype=np.float32)
-            mx, my = bin_coordinates(alpha, beta, n=n, pitch=pitch, wavelength=wavelength)
-            dx, dy = _fraction(mx[h // 2, w // 2]), _fraction(my[h // 2, w // 2])
-            blocks.append(block * (_ramp(n, dy)[:, None] * _ramp(n, dx)[None, :]))
-            metas.append((i, u, mx - dx, my - dy, dist, inside))
-        intensity = spectral_intensity(np.stack(blocks), kernel, workers=workers).sum(axis=1)
-        for spec, (i, u, mx, my, dist, inside) in zip(intensity, metas):
-            gain = radiometric_gain(dist, n=n, pitch=pitch, wavelength=wavelength,
-                                    focal_length_px=focal_length_px, focus_distance=focus_distance,
-                                    energy=window_energy(n, inside, apodization), amplitude=amplitude)
-            out[i, u] = sample_intensity(spec, mx, my, bins_per_pixel=q) * (gain / coverage)
-    return out
+    return reads[0] * (gain / coverage)
 
 
 def camera_view(field, *, pitch, wavelength, position, look_at, resolution, focal_length_px, focus_distance,

@@ -77,7 +77,7 @@ def scores(ref, out):
 
 
 def placement_ceiling(lf, oversampling):
-    """Light field of the forward mapping's sources projected into their own views (bilinear splat)."""
+    """Light field of the snapped forward mapping's sources projected into their own views (bilinear splat)."""
     ref, depth, disp = (lf.arrays[k][...] for k in ("lightfield", "depth", "disparity"))
     g = derive_geometry(lf.attrs, oversampling=oversampling)
     f, zf = g.focal_length_px, g.focus_distance
@@ -85,7 +85,7 @@ def placement_ceiling(lf, oversampling):
     out = np.zeros_like(ref)
     for v in range(g.grid[0]):
         for u in range(g.grid[1]):
-            src = view_sources(g, v, u, ref[v, u], depth[v, u], disp[v, u])
+            src = view_sources(g, v, u, ref[v, u], depth[v, u], disp[v, u], snap=True)
             xu, yv = g.camera(v, u)
             pos = src["positions"]
             z = -pos[:, 2]
@@ -139,21 +139,30 @@ def main():
           f"input blurred sigma 0.6 px: PSNR {scores(ref, blurred)[0].mean():.2f} dB; target >= 25 dB (GT, 2 sets)")
     ceiling = scores(ref, placement_ceiling(lf, args.oversampling))[0]
     exact = ceiling >= 119.0
-    print(f"baseline source placement (GT depth, ideal inverse): PSNR of the {int((~exact).sum())} views with "
-          f"snapped sources off their pixels: mean {ceiling[~exact].mean():.2f} min {ceiling.min():.2f} dB "
-          f"({int(exact.sum())} views exact)")
+    print(f"baseline source placement with snap=True (GT depth, ideal inverse): PSNR of the {int((~exact).sum())} "
+          f"views with snapped sources off their pixels: mean {ceiling[~exact].mean():.2f} min {ceiling.min():.2f} dB "
+          f"({int(exact.sum())} views exact; with snap=False every source is on its own pixel)")
     key = f"{args.scene}_{args.resolution}"
-    cache = lambda d, k, s: (Path(args.cache) / f"{key}_{d}_{k}_{args.evaluator}_os{s:g}_v{hologram.STAGE.version}.npy"
-                             if args.cache else None)
-    if args.compare_oversampling:
-        hp = hologram.Params(sets=2, evaluator=args.evaluator, oversampling=args.compare_oversampling)
+    cache = lambda d, k, s, snap=False: (
+        Path(args.cache) / f"{key}_{d}_{k}_{args.evaluator}_os{s:g}_{'snap' if snap else 'nosnap'}"
+                           f"_v{hologram.STAGE.version}.npy" if args.cache else None)
+
+    def baseline(label, oversampling, snap):
+        """GT depth, 2 sets, the main inverse, on a hologram made with other settings."""
+        hp = hologram.Params(sets=2, evaluator=args.evaluator, oversampling=oversampling, snap=snap)
         t0 = time.perf_counter()
-        field, attrs = make_field({"lightfield": lf}, hp, cache("GT", 2, args.compare_oversampling))
+        field, attrs = make_field({"lightfield": lf}, hp, cache("GT", 2, oversampling, snap))
         out = run_plan(inverse.STAGE, {"hologram": NodeView.from_numpy({"field": field}, attrs)},
-                       inverse.Params(aperture=attrs["baseline"]))
+                       inverse.Params(aperture=aperture_of(attrs)))
         p, s_, _ = scores(ref, out.arrays["lightfield"][...])
-        print(f"baseline oversampling {args.compare_oversampling:g} (GT depth, 2 sets, hologram {attrs['shape']}): "
-              f"PSNR mean {p.mean():.2f} min {p.min():.2f} SSIM {s_.mean():.3f} ({time.perf_counter() - t0:.1f} s)")
+        print(f"baseline {label} (GT depth, 2 sets, hologram {attrs['shape']}): PSNR mean {p.mean():.2f} "
+              f"min {p.min():.2f} SSIM {s_.mean():.3f} ({time.perf_counter() - t0:.1f} s)")
+
+    aperture_of = lambda attrs: (attrs["baseline"] if args.aperture == "tile" else
+                                 0.0 if args.aperture == "auto" else float(args.aperture))
+    baseline(f"hologram snap=True, oversampling {args.oversampling:g}", args.oversampling, True)
+    if args.compare_oversampling:
+        baseline(f"oversampling {args.compare_oversampling:g} (snap=False)", args.compare_oversampling, False)
 
     depths = {}
     for name in args.depth.split(","):
@@ -172,18 +181,16 @@ def main():
         for sets in (2, 4):
             t0 = time.perf_counter()
             inputs = {"lightfield": lf} if dnode is None else {"lightfield": lf, "depth": dnode}
-            hparams = hologram.Params(sets=sets, evaluator=args.evaluator, oversampling=args.oversampling)
+            hparams = hologram.Params(sets=sets, evaluator=args.evaluator, oversampling=args.oversampling, snap=False)
             field, attrs = make_field(inputs, hparams, cache(dname, sets, args.oversampling))
             fields[sets] = (field, attrs, time.perf_counter() - t0)
         f2, attrs2, _ = fields[2]
         fields[1] = (f2.sum(axis=0, keepdims=True), dict(attrs2, sets=1), 0.0)
         for sets in (1, 2, 4):
             field, attrs, t_holo = fields[sets]
-            aperture = attrs["baseline"] if args.aperture == "tile" else (0.0 if args.aperture == "auto"
-                                                                          else float(args.aperture))
             t0 = time.perf_counter()
             out = run_plan(inverse.STAGE, {"hologram": NodeView.from_numpy({"field": field}, attrs)},
-                           inverse.Params(aperture=aperture))
+                           inverse.Params(aperture=aperture_of(attrs)))
             t_inv = time.perf_counter() - t0
             p, s, p2 = scores(ref, out.arrays["lightfield"][...])
             rows.append((dname, sets, p.mean(), p.min(), s.mean(), p2.mean(), out.attrs["aperture_samples"],
@@ -191,7 +198,8 @@ def main():
             if dname == "GT" and sets == 2:
                 grid = p
     print(f"hologram {attrs2['shape']} x 3 wavelengths {[round(x * 1e3, 3) for x in attrs2['wavelengths']]} mm, "
-          f"pitch {attrs2['pitch'] * 1e3:.4f} mm (oversampling {args.oversampling:g}); aperture mode '{args.aperture}'")
+          f"pitch {attrs2['pitch'] * 1e3:.4f} mm (oversampling {args.oversampling:g}, snap=False); aperture mode "
+          f"'{args.aperture}', lens zones {out.attrs['lens_zones']}")
     print(f"{'depth':>10} {'sets':>4} {'PSNR mean':>9} {'PSNR min':>8} {'SSIM':>6} {'PSNR/2':>7} "
           f"{'aperture':>8} {'holo s':>7} {'M^-1 s':>6}")
     for d, k, pm, pn, sm, p2, n, th, ti in rows:
