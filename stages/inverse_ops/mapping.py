@@ -1,27 +1,33 @@
 """Directional bins -> view pixels (thesis Eq. 4.6), energy-conserving, with zone lenses (Eq. 6.7).
 
 Bin (l, m) of an n-sample aperture's centred local spectrum is the plane wave of
-direction cosines alpha = lambda (m - n/2) / (n p), beta = lambda (l - n/2) / (n p)
-(:mod:`stages.inverse_ops.stft`). Followed back from the aperture centre C, that
-direction meets the focus plane Z = Z_f at one point, which is a continuous pixel
-position (t, s) of the view (the inverse of Eq. 4.6 in the team's sheared-frustum
-convention, :func:`bin_pixels`). A view is made by *splatting* each bin's energy
-|S|^2 onto the pixels around its (t, s) with bilinear weights (:func:`splat`): the
-weights of every bin add up to one, so every bin's energy is counted exactly once
-and a pixel receives the energy of the directions within one pixel of its centre,
-whatever the number of bins per pixel (it varies over a wide field of view as
-Z_f^2 / R^2 per axis and between wavelengths).
+direction cosines alpha = lambda (m - N/2) / (N p), beta = lambda (l - N/2) / (N p)
+(N = n, or P n after zero padding; :mod:`stages.inverse_ops.stft`). Followed back
+from the aperture centre C, that direction meets the focus plane Z = Z_f at one
+point, a continuous pixel position (t, s) of the view (the inverse of Eq. 4.6 in
+the team's sheared-frustum convention, :func:`bin_pixels`). A view is made by
+sharing each bin's energy |S|^2 among the pixels its cell covers (:func:`splat`,
+area weights): the weights of every bin add up to one, so every bin's energy is
+counted exactly once and each pixel sums the energy of its own solid angle,
+whatever the number of bins per pixel -- it varies over a wide field of view
+(cos^3 of the tilt along it) and between wavelengths. Below about 4 bins per
+pixel the split of a diffraction spot (3 bins wide) between pixels depends on
+where it falls between bins, so the FFT is zero-padded (:func:`padding_for`).
+Light that lands up to :data:`FOLD_REACH` px beyond the border is mirrored back in
+(:func:`fold`).
 
 One lens L = exp(-ikr) focused on the aperture's axis (Eq. 6.7) collimates the
 axial focus-plane point only. A focus-plane point seen at angle theta off the axis
-keeps a residual curvature (1 - cos^3 theta) / Z_f along theta (cos theta(1 - cos theta)
-/ Z_f across): a defocus of a (1 - cos^3 theta) / Z_f in direction cosines over an
-aperture a, 1.4 px at the far border of an outer view of the round-trip benchmark.
-The view is therefore cut into ``zones`` x ``zones`` rectangles of pixels, each
-transformed with a lens aimed at its centre's focus-plane point
-(:func:`zone_kernels`), and every bin takes its energy from the spectrum of the
-zone its (t, s) falls in (:func:`zone_index`). :func:`zones_for` picks the fewest
-zones whose residual blur stays below 0.1 px RMS (:func:`residual_blur`).
+keeps a residual curvature (1 - cos^3 theta) / Z_f along theta (cos theta (1 - cos theta)
+/ Z_f across), a defocus blur of up to 0.36 px RMS in the outer views of the
+round-trip benchmark (9 x 9 views, f_px = 35.6, a = b). The view is therefore cut
+into ``zones`` x ``zones`` rectangles of pixels, each transformed with a lens aimed
+at its centre's focus-plane point (:func:`zone_kernels`), and every bin mixes the
+zone spectra with the bilinear weights of the zone centres around its (t, s)
+(:func:`zone_weights`; a hard cut shifts a defocused point's energy across the cut,
+since each lens gives it a slightly different coma). :func:`zones_for` picks the
+fewest zones whose residual blur stays below 0.1 px RMS (:func:`residual_blur`;
+3 for the benchmark).
 """
 
 from __future__ import annotations

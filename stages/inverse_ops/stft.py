@@ -7,8 +7,11 @@ Fourier transformed: the short-term Fourier transform of Sect. 6.6.1. Bin
 
     alpha = lambda (m - n/2) / (n p),   beta = lambda (l - n/2) / (n p)
 
-(row l runs along +y like the hologram's rows). Views are made by sampling
-the intensity of that spectrum at each pixel's direction cosines
+(row l runs along +y like the hologram's rows). Views are made from the
+intensity of that spectrum (:mod:`stages.inverse_ops.views`): by sharing each
+bin's energy among the pixels its direction falls in
+(:mod:`stages.inverse_ops.mapping`) or, with fewer than 1.5 bins per pixel, by
+reading it at each pixel's direction cosines
 (:func:`stages.inverse_ops.geometry.pixel_directions`, Eq. 4.6).
 """
 
@@ -193,8 +196,9 @@ def edge_coverage(n, bins_per_pixel, pixels, apodization="cosine"):
     reach = int(np.ceil(n / q)) + 2                                         # one period of the DTFT
     full = expected(-reach, pixels + reach)
     inside = expected(0, pixels)
-    # A pixel no bin reaches (a view narrower than the window's reach) gets no correction.
-    out = np.divide(inside, full, out=np.ones_like(full), where=full > 0)
+    # A pixel no bin reaches (a view narrower than the window's reach) gets no correction, and
+    # none is ever zero (the views divide by it).
+    out = np.divide(inside, full, out=np.ones_like(full), where=(full > 0) & (inside > 0))
     out.setflags(write=False)
     return out
 

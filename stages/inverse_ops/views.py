@@ -40,9 +40,11 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     amplitude : {"thesis", "unit"}
         Source amplitude convention, see :func:`stft.radiometric_gain`.
     edge_correction : bool
-        Divide by the edge coverage (:func:`mapping.splat_edge_coverage`,
-        :func:`stft.edge_coverage`): right when the hologram holds sources only
-        inside the light field's field of view (as the forward mapping M makes it).
+        Give the border pixels the light their sources spread beyond the border: mirrored
+        back (:func:`mapping.fold`) where the spectrum is splatted, divided by
+        :func:`stft.edge_coverage` where it is read by interpolation. Right when the
+        hologram holds sources only inside the light field's field of view (as the
+        forward mapping M makes it).
     lens_zones : int
         Zone lenses per axis (:mod:`stages.inverse_ops.mapping`); 0: the fewest whose
         residual aberration stays below :data:`mapping.ABERRATION_TOLERANCE` px in
@@ -66,13 +68,15 @@ def lightfield_views(field, *, pitch, wavelength, hologram_shape, grid, baseline
     by the window and the lens of each zone (Eq. 6.7, aimed at the zone's
     focus-plane point) and Fourier transformed (STFT, Eq. 6.5-6.6). With more
     than 1.5 bins per pixel (q = n p / (lambda f_px)) every bin's energy |S|^2,
-    summed over the k speckle sets (Sect. 6.3.2), is splatted bilinearly onto the
-    pixels around the continuous pixel position of its direction (Eq. 4.6
-    inverted, :func:`mapping.bin_pixels`) and divided by n^2 sum(w^2) (Parseval):
-    a partition of unity, so a source's energy is conserved whatever the number
-    of bins per pixel; the splat's triangle of one pixel each side is also the
+    summed over the k speckle sets (Sect. 6.3.2), is shared among the pixels its
+    cell covers around the continuous pixel position of its direction (Eq. 4.6
+    inverted, :func:`mapping.bin_pixels`, area weights :func:`mapping.splat`) and
+    divided by N^2 sum(w^2) (Parseval, N = P n bins after zero padding): a
+    partition of unity, so a source's energy is conserved whatever the number of
+    bins per pixel, and each pixel sums the energy of its own solid angle -- the
     low-pass of Sect. 6.3.2 / 4.4.5 that averages the finer speckle of the many
-    bins. With fewer bins per pixel each pixel reads the intensity bilinearly at
+    bins. Zone spectra are mixed per bin with the bilinear weights of the zone
+    centres (:func:`mapping.zone_weights`). With fewer bins per pixel each pixel reads the intensity bilinearly at
     its direction, times the bins-per-pixel Jacobian (:func:`stft.radiometric_gain`).
     Apertures running past the hologram's border see zeros there; the window
     energy actually inside sets the gain, so border views keep their brightness.
