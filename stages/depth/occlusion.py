@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 #: The 3×3 Gauss kernel [1, 2, 1] ⊗ [1, 2, 1] / 16 used to fill holes.
 GAUSS3 = np.outer([1.0, 2.0, 1.0], [1.0, 2.0, 1.0]) / 16.0
@@ -191,3 +191,31 @@ def claim_nearest_first(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w,
                 if d > claims[v, u, rt - c_t0, rs - c_s0]:
                     claims[v, u, rt - c_t0, rs - c_s0] = d
     return accepted
+
+
+@njit(parallel=True, cache=True)
+def window_max(claims, out):
+    """``out[v, u, i, j]`` = max of ``claims[v, u, i−1..i+2, j−1..j+2]`` (inside the array).
+
+    The 4×4 rays a 1-px reach covers around a sample at a fractional
+    position (floor = (i, j)): the removal test of the sweep in one look-up.
+    """
+    nv, nu, hc, wc = claims.shape
+    for job in prange(nv * nu):
+        v = job // nu
+        u = job % nu
+        rows = np.empty((hc, wc), np.float32)
+        for i in range(hc):
+            for j in range(wc):
+                m = -np.inf
+                for r in range(max(i - 1, 0), min(i + 3, hc)):
+                    if claims[v, u, r, j] > m:
+                        m = claims[v, u, r, j]
+                rows[i, j] = m
+        for i in range(hc):
+            for j in range(wc):
+                m = -np.inf
+                for c in range(max(j - 1, 0), min(j + 3, wc)):
+                    if rows[i, c] > m:
+                        m = rows[i, c]
+                out[v, u, i, j] = m

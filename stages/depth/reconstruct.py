@@ -13,8 +13,8 @@ import numpy as np
 from .criteria import APODIZATIONS, CRITERIA, apodization_window, lowest_ring
 from .epi import margin, view_centre
 from .grey import principal_axis, to_grey
-from .occlusion import claim_nearest_first, claim_rays, no_claims
-from .sweep import needed_points, parabola_offset, readout, sweep, sweep_unmasked
+from .occlusion import claim_nearest_first, claim_rays, no_claims, window_max
+from .sweep import leaving_planes, needed_points, parabola_offset, readout, sweep, sweep_unmasked
 
 
 #: Radius (px) around a sample's position within which a claimed ray removes it.
@@ -133,30 +133,29 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
     common = (grey, g_t0, g_s0, g[0], g[2])
     crit = (vc, uc, fv, fu, float(fmc_gain), inv_lam1, fmc)
     dummy = np.empty((1, 1, 1), np.float32)
-    everywhere = np.ones(shape[1:], bool)
+    nowhere = np.zeros((1, 1, 1), bool)
+    dummy4 = np.empty((1, 1, 1, 1), np.float32)
 
-    def run(dlist, use_claims, base, out, vout, need=everywhere):
+    def run(dlist, use_claims, base, out, vout, need=nowhere, reach=REACH, wmax=None):
         if not use_claims and base is None:
             sweep_unmasked(*common, dlist, *crit, out, vout)
             return
-        sweep(*common, dlist, *crit, claims, g[0], g[2], h, w, half, REACH, use_claims, float(min_visible),
-              base if base is not None else dummy, base is not None, need, out, vout)
+        sweep(*common, dlist, *crit, claims, g[0], g[2], h, w, half, reach, use_claims, float(min_visible),
+              base if base is not None else dummy, base is not None, need, out, vout,
+              dummy4 if wmax is None else wmax, wmax is not None and reach == 1.0)
 
+    wmax = None
     if passes == 1:
         _one_pass(run, ds, cost, var, claims, g, grid, size, occlusion, one_pass_confidence, window,
                   variance_threshold)
     else:
         run(ds, False, None, cost, var)
-        # Planes of points near the image edge lose the samples that leave the image.
-        edge = np.zeros(shape[1:], bool)
-        tt = np.arange(g[0], g[1])[:, None]
-        ss = np.arange(g[2], g[3])[None, :]
-        edge |= (tt < m) | (tt >= h - m) | (ss < m) | (ss >= w - m)
-        if edge.any():
-            base = cost
-            cost = np.empty_like(base)
-            run(ds, True, base, cost, var, edge)
-            del base
+        # Planes of points near the image edge lose the samples that leave the image; nothing is
+        # claimed yet, so only the image bounds are checked (reach < 0).
+        need = np.empty(shape, bool)
+        leaving_planes(need, g[0], g[2], ds, vc, uc, h, w)
+        if need.any():
+            run(ds, True, cost, cost, var, need, reach=-1.0)  # in place: a plane reads only its own base
         settled = np.zeros(shape[1:], bool)
         for _ in range(passes - 1):
             d_star, cmin, cmean = refine_minimum(cost, ds)
@@ -168,14 +167,15 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
                 break
             # Only the planes that matter are re-evaluated with the claimed rays removed: those of
             # unsettled points and those the read-out of unclaimed rays of the tile consults.
-            need = ~settled if passes == 2 else np.ones_like(settled)
+            need[:] = True
             if passes == 2:
+                need[:, settled] = False
                 needed_points(need, g[0], g[2], ds, vc, uc, h, w, claims, g[0], g[2], t0, s0, t1 - t0, s1 - s0)
-            base = cost
-            cost = np.empty_like(base)
-            run(ds, True, base, cost, var, need)
-            del base
-    del grey, var
+            if wmax is None:
+                wmax = np.empty_like(claims)
+            window_max(claims, wmax)
+            run(ds, True, cost, cost, var, need, wmax=wmax)
+    del grey, var, wmax
     out = np.empty((nv, nu, t1 - t0, s1 - s0), np.float32)
     readout(cost, g[0], g[2], ds, vc, uc, h, w, claims, g[0], g[2], t0, s0, out)
     return out
@@ -295,6 +295,23 @@ def estimate(lf, *, disparity_range, steps, criterion="fmc", passes=2, occlusion
     open); samples are interpolated by cubic convolution; and samples that
     leave the image are treated like claimed rays (removed and filled)
     rather than repeated from the edge.
+
+    Settling in the two-pass algorithm follows the text's order ("from the
+    smallest shear, corresponding to the closest point"): the candidates
+    (minimum ≤ ``confidence`` × mean) claim their rays nearest first, and a
+    candidate one of whose rays (within 1 px) a nearer settled point already
+    owns is not settled: it is occluded in that view, its first-pass
+    minimum mixes the occluder in, and its claim would take the occluder's
+    rays. It is re-evaluated in the second pass with those rays removed.
+    Without that test, thin occluders fail twice: their mixed (part
+    occluder, part background) pixels rarely reach a strict ratio, so they
+    claim nothing, and background points beside them whose plane at a
+    too-near shear slips past the occluder settle there and claim the
+    background's rays. Measured on the "thin" scene (9×9 of 128², 64 shears,
+    FMC): with the ratio alone 58 % of the bar pixels settled (the 1–2 px
+    bars and wires almost none) and 17.5 % of the wall pixels settled at a
+    wrong disparity; the nearest-first test is what makes a looser ratio
+    (0.3 instead of 0.02) safe. Figures before/after: ``bench_depth_quality``.
     """
     lf = np.asarray(lf)
     if lf.ndim == 4:

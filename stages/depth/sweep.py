@@ -54,7 +54,7 @@ def _sample(grey, it, js, toff, twts, soff, swts, x):
 @njit(parallel=True, cache=True)
 def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
           claims, c_t0, c_s0, h, w, half_step, reach, use_claims, min_visible,
-          base, use_base, need, out, var_out):
+          base, use_base, need, out, var_out, wmax, use_wmax):
     """Criterion of every shear plane of region rows t0.., columns s0.., for each d in ``ds``.
 
     ``out`` and ``var_out`` (len(ds), nt, ns) receive the criterion and the
@@ -62,7 +62,11 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
     it falls outside the image, or a ray within ``reach`` pixels (in t and s) of
     its position has a claim above d + half_step; a plane that loses nothing, or keeps fewer than
     ``min_visible`` of its rays, takes ``base`` (when ``use_base``) or its
-    unmasked criterion. Points whose ``need`` is False take ``base`` at once.
+    unmasked criterion. Planes whose ``need[k, a, b]`` is False take ``base`` at once.
+    ``reach`` < 0 checks no claims (only the image bounds remove samples).
+    With ``use_wmax`` (``reach`` = 1 only), ``wmax`` = :func:`~stages.depth.occlusion.window_max`
+    of ``claims`` answers a sample at a fractional position in both t and s
+    with one look-up instead of 16 (the same 4×4 rays); ``out`` may be ``base``.
 
     Notes
     -----
@@ -95,7 +99,7 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
             t = t0 + a
             for b in range(ns):
                 s = s0 + b
-                if use_base and not need[a, b]:
+                if use_base and not need[k, a, b]:
                     out[k, a, b] = base[k, a, b]
                     var_out[k, a, b] = math.nan
                     continue
@@ -111,9 +115,21 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                                 vis[i] = False  # the ray leaves the image: a missing sample
                                 removed += 1
                                 continue
+                            if reach < 0.0:
+                                continue
                             # The view(s) nearest the grid centre hold the ray under test itself:
                             # only the rays it centres on may remove it.
                             r = 0.0 if abs(v - vc) < 0.5 + 1e-9 and abs(u - uc) < 0.5 + 1e-9 else reach
+                            if use_wmax and r == 1.0:
+                                ft = math.floor(pt)
+                                fs = math.floor(ps)
+                                it = int(ft) - c_t0
+                                js = int(fs) - c_s0
+                                if pt != ft and ps != fs and 0 <= it < hc and 0 <= js < wc:
+                                    if wmax[v, u, it, js] > d + half_step:
+                                        vis[i] = False
+                                        removed += 1
+                                    continue
                             rt0 = int(math.floor(pt - r))
                             rt1 = int(math.ceil(pt + r))
                             rs0 = int(math.floor(ps - r))
@@ -127,6 +143,9 @@ def sweep(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1, fmc,
                                     if vis[i] and claims[v, u, rt - c_t0, rs - c_s0] > d + half_step:
                                         vis[i] = False
                                         removed += 1
+                                        break
+                                if not vis[i]:
+                                    break
                 if removed == 0 or n - removed < min_visible * n:
                     if use_base:
                         out[k, a, b] = base[k, a, b]
@@ -322,13 +341,13 @@ def sweep_unmasked(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1,
 
 @njit(cache=True)
 def needed_points(need, g_t0, g_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0, nt, ns):
-    """Mark (in ``need``, centre rows g_t0.., columns g_s0..) the planes :func:`readout` reads.
+    """Mark (in ``need[k]``, centre rows g_t0.., columns g_s0..) the planes :func:`readout` reads.
 
     For every unclaimed ray of every view (v, u) in rows t0..t0+nt, columns
-    s0..s0+ns, the centre points q = r + d·(v − vc, u − uc) and their bilinear
-    neighbours, for every d.
+    s0..s0+ns and every shear k, the four bilinear neighbours of the centre
+    point q = r + d_k·(v − vc, u − uc) (clamped as :func:`readout` clamps it).
     """
-    hn, wn = need.shape
+    steps, hn, wn = need.shape
     nv, nu = claims.shape[0], claims.shape[1]
     for job in range(nv * nu * nt):
         v = job // (nu * nt)
@@ -341,16 +360,29 @@ def needed_points(need, g_t0, g_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0
             s = s0 + b
             if claims[v, u, t - c_t0, s - c_s0] > -np.inf:
                 continue
-            # The planes read lie on a segment; samples <= 1 px apart with a 3x3 footprint cover
-            # every bilinear neighbour of every shear on it.
-            span = (ds[0] - ds[ds.shape[0] - 1]) * max(abs(dv), abs(du))
-            count = min(int(math.ceil(span)) + 2, ds.shape[0])
-            for k in range(count):
-                dk = ds[0] + (ds[ds.shape[0] - 1] - ds[0]) * k / (count - 1)
-                qt = min(max(t + dk * dv, 0.0), h - 1.0) - g_t0
-                qs = min(max(s + dk * du, 0.0), w - 1.0) - g_s0
-                i0 = int(math.floor(qt))
-                j0 = int(math.floor(qs))
-                for i in range(max(i0, 0), min(i0 + 3, hn)):
-                    for j in range(max(j0, 0), min(j0 + 3, wn)):
-                        need[i, j] = True
+            for k in range(steps):
+                qt = min(max(t + ds[k] * dv, 0.0), h - 1.0) - g_t0
+                qs = min(max(s + ds[k] * du, 0.0), w - 1.0) - g_s0
+                i0 = max(0, min(int(math.floor(qt)), hn - 1))
+                j0 = max(0, min(int(math.floor(qs)), wn - 1))
+                i1 = min(i0 + 1, hn - 1)
+                j1 = min(j0 + 1, wn - 1)
+                need[k, i0, j0] = True
+                need[k, i0, j1] = True
+                need[k, i1, j0] = True
+                need[k, i1, j1] = True
+
+
+@njit(parallel=True, cache=True)
+def leaving_planes(need, g_t0, g_s0, ds, vc, uc, h, w):
+    """Mark (in ``need[k]``) the planes one of whose samples at shear ``ds[k]`` falls outside the image."""
+    steps, hn, wn = need.shape
+    for k in prange(steps):
+        rt = abs(ds[k]) * vc
+        rs = abs(ds[k]) * uc
+        for i in range(hn):
+            t = g_t0 + i
+            out_t = t - rt < 0.0 or t + rt > h - 1.0
+            for j in range(wn):
+                s = g_s0 + j
+                need[k, i, j] = out_t or s - rs < 0.0 or s + rs > w - 1.0

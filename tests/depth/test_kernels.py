@@ -116,7 +116,8 @@ def test_row_sweep_equals_plane_sweep(fmc, apod, gain):
     sweep_unmasked(grey, 0, 0, 10, 9, ds, *crit, a, va)
     claims = no_claims((3, 4, 30, 30))
     sweep(grey, 0, 0, 10, 9, ds, *crit, claims, 0, 0, 30, 30, 0.1, 1.0, False, 0.1,
-          np.empty((1, 1, 1), np.float32), False, np.ones((10, 12), bool), b, vb)
+          np.empty((1, 1, 1), np.float32), False, np.ones((3, 10, 12), bool), b, vb,
+          np.empty((1, 1, 1, 1), np.float32), False)
     np.testing.assert_allclose(a, b, rtol=2e-4, atol=1e-9)
     np.testing.assert_allclose(va, vb, rtol=2e-4, atol=1e-9)
 
@@ -136,7 +137,8 @@ def test_claim_within_reach_removes_a_sample():
         claims[0, 0, 10, 11] = 5.0  # view (0, 0), one column right of centre pixel (10, 10)
         out, var = np.empty((1, 1, 1), np.float32), np.empty((1, 1, 1), np.float32)
         sweep(grey, 0, 0, 10, 10, ds, *crit, claims, 0, 0, 20, 20, 0.1, reach, True, 0.1,
-              np.empty((1, 1, 1), np.float32), False, np.ones((1, 1), bool), out, var)
+              np.empty((1, 1, 1), np.float32), False, np.ones((1, 1, 1), bool), out, var,
+              np.empty((1, 1, 1, 1), np.float32), False)
         outs[reach] = float(out[0, 0, 0])
     plane = grey[:, :, 10, 10].astype(np.float64)
     np.testing.assert_allclose(outs[0.0], plane.var(), rtol=1e-5)  # nothing removed
