@@ -15,23 +15,28 @@ The hologram stage's ``oversampling`` s sets lambda = b / (s f_px): one tile of 
 resolves 1/s of a pixel. Default 4 (measured best; the hologram has (s/2)^2 times the samples of
 the stage's default 2 and takes about that much longer).
 
-Same-run baselines: the no-parallax light field (the centre view copied to every view), the input
-blurred by a Gaussian of sigma 0.6 px, GT depth with 2 sets at ``--compare-oversampling`` (0 to
-skip), and the source-placement ceiling: the forward mapping's point sources (snapped to their
-correspondence cells, :mod:`stages.holo.sources`) projected straight into each view and splatted
-bilinearly -- what an ideal inverse mapping would return from this hologram's sources.
-``--cache DIR`` keeps each hologram field as DIR/<scene>_<res>_<depth>_<sets>_<evaluator>_os<s>_v<hologram
-version>.npy and reuses it.
+Holograms are made with the hologram stage's ``snap=False``: M^-1 reads the hologram through
+apertures centred on the input cameras, each of which sees its own tile T_uv, so every source
+must sit on its own camera's ray (at that ray's depth point) to come back on its pixel. Snapping
+(``snap=True``, the stage's default) moves the corresponding sources of all views to one point
+per correspondence cell -- what coherent novel views *between* the cameras need (Sect. 6.3.2,
+:mod:`stages.holo.sources`) -- at the cost of up to half a pixel of misplacement in the input
+views. A same-run line gives the snap=True figure for comparison.
 
-Measured (hologram stage v2, 2026-12-13, 2 shared cores, ~13 min): GT depth, 2 sets: 21.53 dB mean
-(18.67 min, SSIM 0.831) at oversampling 4 against 21.00 dB at 2; the 25 dB target is NOT reached.
-The source-placement baseline (24.96 dB mean over the 72 views whose snapped sources miss their
-pixels) bounds any inverse mapping of this hologram near 25 dB; with the hologram stage's ``snap``
-off (a diagnostic, not a stage parameter) the same inverse gives 23.06 dB at oversampling 2 and
-24.24 dB at 4 (24.73 dB with ``--aperture`` 0.75 b = 0.1002 m).
+Same-run baselines: the no-parallax light field (the centre view copied to every view), the input
+blurred by a Gaussian of sigma 0.6 px, GT depth with 2 sets with ``snap=True``, and at
+``--compare-oversampling`` (0 to skip), and the snap=True source-placement ceiling: the snapped
+sources projected straight into each view and splatted bilinearly -- what an ideal inverse
+mapping would return from a snapped hologram (with snap=False every source is on its own pixel).
+``--cache DIR`` keeps each hologram field as
+DIR/<scene>_<res>_<depth>_<sets>_<evaluator>_os<s>_<snap|nosnap>_v<hologram version>.npy and reuses it
+(<depth> is GT or estimated-<digest of the estimated depth>).
+
+Measured: see the table at the end of this docstring.
 """
 
 import argparse
+import hashlib
 import time
 from pathlib import Path
 
@@ -101,6 +106,11 @@ def placement_ceiling(lf, oversampling):
                 ok = (ss >= 0) & (ss < w) & (tt >= 0) & (tt < h)
                 np.add.at(out[v, u], (tt[ok], ss[ok]), intensity[ok] * wgt[ok, None])
     return out
+
+
+def depth_hash(node):
+    """Short digest of an estimated depth field (the cache key changes when the estimate does)."""
+    return hashlib.sha1(np.ascontiguousarray(node.arrays["depth"][...], np.float32).tobytes()).hexdigest()[:8]
 
 
 def make_field(inputs, hparams, cached):
@@ -182,7 +192,8 @@ def main():
             t0 = time.perf_counter()
             inputs = {"lightfield": lf} if dnode is None else {"lightfield": lf, "depth": dnode}
             hparams = hologram.Params(sets=sets, evaluator=args.evaluator, oversampling=args.oversampling, snap=False)
-            field, attrs = make_field(inputs, hparams, cache(dname, sets, args.oversampling))
+            tag = dname if dnode is None else f"{dname}-{depth_hash(dnode)}"
+            field, attrs = make_field(inputs, hparams, cache(tag, sets, args.oversampling))
             fields[sets] = (field, attrs, time.perf_counter() - t0)
         f2, attrs2, _ = fields[2]
         fields[1] = (f2.sum(axis=0, keepdims=True), dict(attrs2, sets=1), 0.0)
