@@ -170,3 +170,27 @@ def test_tiny_views_raise_no_warnings(resolution, focal_length_px):
             assert np.all(np.isfinite(cov)) and np.all(cov > 0)
     assert np.all(np.isfinite(img)) and img.sum() > 0
     assert window(4).shape == (4,)
+
+
+@pytest.mark.parametrize("disparity", [0.0, 1.0, -0.5])
+def test_flat_light_field_round_trip_through_the_hologram_stage(disparity):
+    # LF -> hologram (snap=False, 9 sets, oversampling 4) -> M^-1 on a flat plane, 3 x 3 views of 16^2
+    # (field of view tan 0.45): every pixel of every view and colour, borders included, within 4 %
+    # (measured 1.8 % / 2.1 % / 3.6 %), the mean within 1 % (measured -0.04 / -0.2 / -0.8 %; off the
+    # focus plane neighbouring views' sources in a tile overlap are different points, whose linearly
+    # blended amplitudes presumably carry less than their full energy -- not verified).
+    from stages import hologram, inverse
+    from stages.contract import NodeView, run_plan
+
+    h = w = 16
+    f, b, zf = 17.6, 0.1, 2.0
+    z = 1 / (disparity / (f * b) + 1 / zf)
+    attrs = {"grid": [3, 3], "resolution": [h, w], "baseline": b, "focal_length_px": f, "focus_distance": zf,
+             "disparity_range": [min(disparity, 0.0), max(disparity, 0.0)], "channels": 1}
+    lf = NodeView.from_numpy({"lightfield": np.full((3, 3, h, w, 1), 0.5, np.float32),
+                              "depth": np.full((3, 3, h, w), z, np.float32),
+                              "disparity": np.full((3, 3, h, w), disparity, np.float32)}, attrs)
+    holo = run_plan(hologram.STAGE, {"lightfield": lf}, hologram.Params(sets=9, oversampling=4, snap=False))
+    out = run_plan(inverse.STAGE, {"hologram": holo}, inverse.Params()).arrays["lightfield"][...] / 0.5
+    assert np.abs(out - 1).max() < 0.04, np.abs(out - 1).max()
+    assert abs(out.mean() - 1) < 0.01
