@@ -20,7 +20,8 @@ at each pixel, times the analytic bins-per-pixel Jacobian) was no partition of u
 width differs: towards the oblique borders of the wide views of the round-trip benchmark a
 pixel spans cos^3 fewer bins (2.2 instead of 4), so the fixed triangle reached 1.8 px and
 counted the light twice over (a single in-focus source at the far border of an outer view kept
-34 % of its energy on its pixel and 75 % in the image; now 72 % and 92 %). Together with the
+34 % of its energy on its pixel and 75 % in the image; now 97 % and 99 %, with the zero padding
+that puts >= 4 bins on every pixel). Together with the
 single axial lens, which leaves points seen at theta off the axis defocused by
 a (1 - cos^3 theta) / Z_f (zone lenses now), this made the outer rows and columns 15-25 % too
 dark and blurred the views (round trip, GT depth, 2 sets, snap off, oversampling 4:
