@@ -12,6 +12,51 @@ Two implementations of the same quantity live here:
   documentation and slow experiments;
 * :func:`plane_criterion` — a numba kernel evaluating the same number in
   O(nv·nu) per plane for the weights of :func:`fmc_weight`, used by the sweeps.
+
+Notes
+-----
+Why the FMC does not beat the variance in BadPix(0.07) on a Lambertian
+scene. The thesis's weight is "a weighted sum of the power spectrum,
+penalizing high frequencies and disregarding lower frequencies" (Sect.
+6.3.1); ``fmc_weight(kind="highpass")`` is that reading (w = 0 on the DC
+term and the lowest ring, 1 above), the default ramp w = 1 + γ(λ/λ₁ − 1)
+(γ = 1) is our design that keeps the lowest ring and penalises the rest.
+
+* For a Lambertian point seen with i.i.d. Gaussian noise of variance σ²,
+  the log-likelihood of the plane given its radiance c is
+  −Σ(x_i − c)²/(2σ²) + const; maximising over c gives c = mean and leaves
+  −n·var/(2σ²): minimising the variance *is* the maximum-likelihood
+  photo-consistency test (for planes of equal sample count).
+* A small shear error δ turns the plane into the ramp
+  δ·[(u − uc)·∂I/∂s + (v − vc)·∂I/∂t]; on 9 views 98.8 % of a ramp's
+  energy sits at the lowest DCT frequency (0, 1) / (1, 0), 1.1 % at
+  (0, 3) (``tests/depth/test_criteria.py``). That is exactly the part a
+  high-pass weight discounts.
+* Linearising C(δ) = Σ_P w_P |δ·S_P + N_P|² (S the ramp's spectrum, N white
+  noise) gives δ̂ = −Σ w S N / Σ w S² with variance σ²·Σw²S² / (Σw S²)²,
+  which by Cauchy–Schwarz is smallest for w constant (the variance). For
+  9×9 views, relative to the variance: literal high-pass 80.9×, ramp
+  γ = 0.1 / 0.5 / 1 / 4: 1.01× / 1.24× / 1.88× / 9.46×. A worse sub-shear
+  precision is what BadPix(0.07) and BadPix(0.03) count.
+* Measured (``bench_depth_quality`` table 3: centre view, transform form of
+  Eq. 6.1, one pass, no occlusion handling, 9×9 of 128², 64 shears),
+  BadPix(0.07) on "lambertian": variance 21.84, γ = 0.1 24.28, 0.5 28.65,
+  1 30.56, 4 33.94, literal high-pass 30.71 — monotone in γ as predicted;
+  "specular" 39.25 / 40.35 / 42.26 / 43.51 / 45.21 / 42.15; "thin"
+  65.60 / 69.02 / 73.33 / 75.35 / 78.15 / 77.88. Inside the specular
+  highlights, where the Lambertian model fails, the high frequencies do
+  help: BadPix(0.07) 80.69 (variance) vs 73.30 (high-pass), MSE×100 36.3 vs
+  31.3. With the full method (two passes, occlusion handling, stage
+  defaults) FMC (γ = 1) scores 13.31 vs 5.38 (variance) on "lambertian",
+  and wins MSE×100 on "specular" (9.07 vs 17.34) and inside its highlights
+  (9.79 vs 30.26).
+
+So on Lambertian data the FMC is a worse estimator of the shear by
+construction, whatever its weight, unless the weight is flat (γ = 0, the
+variance itself); its gain is robustness where a plane is not constant at
+the true shear (highlights), which BadPix on a mostly Lambertian scene does
+not reward. The defaults stay the thesis's FMC; ``fmc_gain`` = 0 selects
+the variance through the same code.
 """
 
 from __future__ import annotations

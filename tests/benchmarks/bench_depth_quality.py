@@ -31,6 +31,42 @@ Measured findings (9x9 of 128^2, supersample 4, 64 shears; see the commit log):
   the true disparity (spread over all angular frequencies) more than the
   lowest-ring signal of a small disparity error.
 
+* settling/claiming (two-pass): with "minimum <= 0.02 x mean" alone, 58 % of
+  the thin scene's bar pixels settled (the 1-2 px bars and wires almost
+  none: their pixels are part bar, part wall) and 17.5 % of its wall pixels
+  settled at a wrong disparity, mostly wall points beside a bar whose plane
+  at a too-near shear slipped past the bar. Candidates now claim nearest
+  first and one whose rays a nearer point owns is left to the second pass
+  (stages.depth.occlusion.claim_nearest_first), which makes a looser ratio
+  (0.3) safe. Table 1, BadPix(0.07) / BadPix(0.03) / MSE x 100, before
+  (ratio 0.02, no nearest-first test; commit 0a3608d) -> after (342018d):
+
+    lambertian FMC       18.56 26.72  4.74 -> 13.31 20.90  3.69
+               variance   9.24 14.49  5.91 ->  5.38 10.17  3.47
+    specular   FMC       35.53 45.83  8.34 -> 29.40 40.18  9.07
+               variance  30.44 39.31 10.71 -> 26.60 35.46 17.34
+    thin       FMC       70.21 76.42 62.23 -> 44.92 54.82 29.84
+               variance  54.62 61.10 49.48 -> 31.60 37.09 26.23
+    highlights FMC       73.85 86.93  6.31 -> 76.45 87.33  9.79
+               variance  77.99 91.97 19.88 -> 78.14 91.87 30.26
+    (structure tensor unchanged: 7.26 14.12 5.23 / 22.40 33.81 9.45 /
+    20.72 35.85 45.55 / highlights 66.52 82.83 11.50)
+
+  Ratio scan with the nearest-first test (BadPix(0.07) FMC / variance; MSE
+  on "specular"): 0.02: thin 66.5/53.1 (tolerance 0.05 and 0.2), lambertian 17.3/8.2, specular
+  33.1/28.7 (MSE 7.2/11.5); 0.1: 49.3/39.2, 14.8/6.5, 29.8/26.0 (7.3/13.4);
+  0.2: 47.3/37.2, 14.1/5.9, 29.6/26.4 (8.9/15.9); 0.3: the table above;
+  0.5: 39.4/37.1, 13.3/5.5, 28.8/27.0 (9.8/16.7). The looser the ratio, the
+  more highlight points settle at a wrong shear: specular MSE rises for both
+  criteria (variance most). Claiming by a photo-consistency bound
+  cmin <= kappa x (cost of a 1-px shear error at the pixel's gradient), a
+  second-tier looser ratio, or a blocking test along the whole farther
+  sweep all measured worse and were dropped.
+* thin scene, what is left: with the bars' rays claimed from the ground truth
+  (an oracle) the wall scores 17 % (FMC) / 8.5 % (variance) BadPix(0.07);
+  the remaining gap is the ~1 px low-contrast wires, whose mixed pixels have
+  no clear minimum at their own shear (minimum/mean 0.4-0.6).
+
     python tests/benchmarks/bench_depth_quality.py [--size 128] [--supersample 4] [--scenes a,b] [--no-weights]
 """
 

@@ -77,3 +77,24 @@ def test_bad_weight_parameters():
         fmc_weight(SHAPE, gain=1, kind="ring")
     with pytest.raises(ValueError, match="apodization"):
         apodization_window(5, "gauss")
+
+
+def test_a_small_shear_error_lives_in_the_lowest_frequency():
+    # The plane of a point sheared by a small error delta is the ramp delta*(u - uc)*dI/ds: on 9 views
+    # 98.8 % of its DCT-II energy is at frequency (0, 1), so the literal high-pass weight (lowest ring
+    # dropped) sees 1.2 % of it, and the white-noise variance of the fitted shear error,
+    # sum(w^2 S^2) / sum(w S^2)^2, is smallest for the flat weight (the variance) - criteria Notes.
+    from scipy import fft
+    from stages.depth.criteria import fmc_weight
+    ramp = np.tile(np.arange(9) - 4.0, (9, 1))
+    energy = fft.dctn(ramp, norm="ortho") ** 2
+    assert energy[0, 1] / energy.sum() == pytest.approx(0.98764, abs=1e-4)
+
+    def spread(w):
+        return (w**2 * energy).sum() / (w * energy).sum() ** 2 * energy.sum()
+
+    flat = fmc_weight((9, 9), gain=0.0)
+    ratios = [spread(fmc_weight((9, 9), gain=g)) / spread(flat) for g in (0.1, 0.5, 1.0, 4.0)]
+    assert np.all(np.diff(ratios) > 0) and ratios[0] > 1.0
+    assert ratios[2] == pytest.approx(1.875, abs=1e-3)
+    assert spread(fmc_weight((9, 9), gain=0, kind="highpass")) / spread(flat) == pytest.approx(80.9, abs=0.1)

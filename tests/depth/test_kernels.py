@@ -65,6 +65,49 @@ def test_fill_holes_keeps_visible_and_reproduces_a_constant_plane():
     assert not fill_holes(ramp, np.zeros(25, bool), 5, 5, out, *work)
 
 
+def _fill_pass_by_pass(x, visible, nv, nu):
+    """Reference: the 3x3 Gauss fill of Sect. 6.3.1, one pass over all holes at a time."""
+    known = visible.reshape(nv, nu).copy()
+    out = np.where(known, x.reshape(nv, nu), 0.0)
+    while not known.all():
+        prev = known.copy()
+        for v in range(nv):
+            for u in range(nu):
+                if prev[v, u]:
+                    continue
+                acc = wsum = 0.0
+                for dv in (-1, 0, 1):
+                    for du in (-1, 0, 1):
+                        vv, uu = v + dv, u + du
+                        if 0 <= vv < nv and 0 <= uu < nu and prev[vv, uu]:
+                            w = (2.0 - abs(dv)) * (2.0 - abs(du))
+                            acc += w * out[vv, uu]
+                            wsum += w
+                if wsum > 0:
+                    out[v, u] = acc / wsum
+                    known[v, u] = True
+    return out.ravel()
+
+
+def test_fill_holes_equals_pass_by_pass_filling():
+    # The kernel reproduces a plain pass-by-pass reference fill exactly, large holes included.
+    rng = np.random.default_rng(7)
+    nv, nu = 6, 7
+    work = (np.empty(nv * nu, bool), np.empty(nv * nu, bool))
+    out = np.empty(nv * nu)
+    for trial in range(30):
+        x = rng.random(nv * nu)
+        vis = rng.random(nv * nu) < rng.uniform(0.05, 0.9)
+        if trial % 3 == 0:
+            vis = np.zeros((nv, nu), bool)
+            vis[:, :rng.integers(1, nu)] = True  # a block of views lost to one side
+            vis = vis.ravel()
+        if not vis.any():
+            continue
+        assert fill_holes(x, vis, nv, nu, out, *work)
+        np.testing.assert_array_equal(out, _fill_pass_by_pass(x, vis, nv, nu))
+
+
 def test_claims_cover_the_rays_of_a_point():
     claims = no_claims((3, 3, 10, 10))
     disp = np.full((10, 10), np.nan)
