@@ -339,17 +339,18 @@ def sweep_unmasked(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1,
                 out[k, a, b] = ((1.0 - gain) * e0 + gain * inv_lam1 * e1) / n
 
 
-@njit(cache=True)
+@njit(parallel=True, cache=True)
 def needed_points(need, g_t0, g_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0, nt, ns):
     """Mark (in ``need[k]``, centre rows g_t0.., columns g_s0..) the planes :func:`readout` reads.
 
     For every unclaimed ray of every view (v, u) in rows t0..t0+nt, columns
     s0..s0+ns and every shear k, the four bilinear neighbours of the centre
     point q = r + d_k·(v − vc, u − uc) (clamped as :func:`readout` clamps it).
+    Threads only ever write True, so their overlapping writes commute.
     """
     steps, hn, wn = need.shape
     nv, nu = claims.shape[0], claims.shape[1]
-    for job in range(nv * nu * nt):
+    for job in prange(nv * nu * nt):
         v = job // (nu * nt)
         u = (job // nt) % nu
         a = job % nt

@@ -15,6 +15,7 @@ structure-tensor estimate on the same light field.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -69,6 +70,7 @@ def main():
     print("depth field speed (two-plane analytic light field, RGB float32; 2 shared cores — noisy); "
           "one-pass timed on the small case only")
     for case in cases:
+        load = os.getloadavg()
         out = subprocess.run([sys.executable, __file__, "--child", json.dumps(case)], capture_output=True,
                              text=True, check=True)
         r = json.loads(out.stdout.strip().splitlines()[-1])
@@ -78,7 +80,8 @@ def main():
         print(f"{case['name']}: two-pass {r['two_pass_s']:.1f} s, one-pass {r['one_pass_s']:.1f} s "
               f"(target < {case['target_s']} s); baseline structure tensor {r['structure_tensor_s']:.1f} s; "
               f"LF {lf_mb:.0f} MiB, working set {work:.2f}x LF, with the LF {work + 1:.2f}x (target < 3x) "
-              f"-> {ok}", flush=True)
+              f"-> {ok}; load average before/after {load[0]:.1f}/{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores",
+              flush=True)
 
 
 if __name__ == "__main__":
