@@ -32,7 +32,26 @@ mapping would return from a snapped hologram (with snap=False every source is on
 DIR/<scene>_<res>_<depth>_<sets>_<evaluator>_os<s>_<snap|nosnap>_v<hologram version>.npy and reuses it
 (<depth> is GT or estimated-<digest of the estimated depth>).
 
-Measured: see the table at the end of this docstring.
+Measured (2026-12-13, hologram stage v2, inverse with the area splat, 3 zone lenses and 2x FFT
+padding; 2 shared cores; 18.5 min with the GT holograms cached, the estimated-depth ones computed):
+
+     depth sets PSNR mean PSNR min   SSIM  PSNR/2 aperture  holo s M^-1 s
+        GT    1     33.96    32.75  0.987   39.33      244     0.0  43.54
+        GT    2     37.44    35.75  0.994   41.72      244     0.9  49.03
+        GT    4     37.71    36.56  0.994   41.90      244     3.2  67.72
+ estimated    1     34.35    33.12  0.988   39.87      244     0.0  22.81
+ estimated    2     37.62    35.78  0.994   42.12      244   252.3  32.10
+ estimated    4     37.94    36.95  0.995   42.35      244   196.6  54.43
+
+Same run: snap=True (GT, 2 sets) 24.91 dB; oversampling 2 (snap=False) 28.70 dB; input blurred by
+sigma 0.6 px 25.10 dB; no parallax 14.21 dB. The 25 dB target (GT, 2 sets) is met: 37.44 dB.
+Before the inverse's fix the same snap=False hologram gave 24.24 dB (the old bin -> pixel mapping
+blurred and darkened the oblique borders, see :mod:`stages.inverse_ops.mapping`). Estimated depth
+scores as well as GT (BadPix(0.07) = 40.5 %): with snap=False each view's sources stay on its own
+rays whatever their depth, and a wrong depth only changes their defocus in M^-1 -- at the input
+cameras this round trip hardly tests the depth (novel views do, bench_novel_view).
+Aperture (same GT 2-set hologram, 3 zones, no padding): 0.75 b 35.4, 0.875 b 37.1, b 36.3,
+1.1 b 34.0, 1.2 b 31.0 dB (``--aperture`` in metres; b = 0.13365 m).
 """
 
 import argparse
