@@ -109,6 +109,19 @@ def estimate_region(load, *, grid, size, region, axis, disparity_range, steps, c
     -------
     disparity : float32 ndarray (nv, nu, t1 − t0, s1 − s0)
         Pixels per view step, HCI sign.
+
+    Notes
+    -----
+    Costs and claims live on the tile widened by (2·max(passes, 2) − 1)
+    shear margins m. Whether a candidate settles depends on the nearer
+    candidates whose rays meet its own (within about m pixels), and theirs
+    on nearer ones again (:func:`~stages.depth.occlusion.claim_nearest_first`).
+    A chain of such decisions reaching farther than the widening can make
+    a tile's pixels near its border settle differently from the untiled
+    run; it needs several depth layers each occluding the next within a
+    few margins of the border (the tiled-equals-untiled test, two layers,
+    is exact). The default tile (512 px) makes the benchmarks' light
+    fields one tile.
     """
     _check_options(criterion, passes, apodization, fmc_gain, confidence, window, min_visible, one_pass_confidence)
     ds = disparities(disparity_range, steps)

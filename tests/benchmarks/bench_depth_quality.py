@@ -72,6 +72,7 @@ Measured findings (9x9 of 128^2, supersample 4, 64 shears; see the commit log):
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 
@@ -151,7 +152,7 @@ def main():
             for k, d in weight_study(lf, g, rng, (0.1, 0.5, 1.0, 4.0)).items():
                 extra = f"   highlights {_fmt(scores(d, g, highlight))}" if highlight.sum() > 20 else ""
                 study.append(f"{name:11s} {k:19s} {_fmt(scores(d, g))}{extra}")
-        print(f"[{name}: {time.perf_counter() - t:.0f} s]", flush=True)
+        print(f"[{name}: {time.perf_counter() - t:.0f} s, load average {os.getloadavg()[0]:.1f}]", flush=True)
     head = f"{'scene':11s} {'method':17s} {'BP.07':>6s} {'BP.03':>6s} {'MSEx100':>7s}"
     print("\n1. all pixels (border masked)\n" + head + "\n" + "\n".join(table))
     print("\n1b. inside the specular highlights\n" + head + "\n" + "\n".join(spec_table))
