@@ -12,14 +12,15 @@ structure-tensor estimate on the same light field.
 Measured (2 shared cores; load average printed per case):
 
 * 16x16x384x192, 163 steps, two-pass: 232.3 s (structure tensor 12.4 s, load
-  3.6-4.8) with the code before commit b17f553, 77.6 s (structure tensor
-  10.5 s, load 4.0-3.7) after it (125.5 s / 19.6 s at load 6-8). What it
-  changed: the edge pass and pass 2 re-evaluate only the (shear, point)
-  pairs that can differ (a sample leaves the image; the point is unsettled
-  or its plane is read by an unclaimed ray), the claims are tested through
-  a 4x4 window-max map (one look-up per sample instead of 16), and the
-  re-evaluation writes in place. Results bit-identical. Working set 1.06x ->
-  1.23x the light field (the window-max map).
+  3.6-4.8) with the code of 0a3608d; 77.6 s (structure tensor 10.5 s, load
+  4.0-3.7) at 0242100; 125.5 s (structure tensor 19.6 s, load 6-8) at
+  b17f553. b17f553 made the difference (its outputs are bit-identical to
+  those of 342018d): the edge pass and pass 2 re-evaluate only the
+  (shear, point) pairs that can differ (a sample leaves the image; the point
+  is unsettled or its plane is read by an unclaimed ray), the claims are
+  tested through a 4x4 window-max map (one look-up per sample instead of
+  16), and the re-evaluation writes in place. Working set 1.06x -> 1.23x the
+  light field (the window-max map).
 * 9x9x128x128, 64 steps: 3.0 s two-pass, 4.3 s one-pass (load 4.0).
 
     python tests/benchmarks/bench_depth_speed.py [--quick]
