@@ -62,6 +62,16 @@ Measured findings (9x9 of 128^2, supersample 4, 64 shears; see the commit log):
   cmin <= kappa x (cost of a 1-px shear error at the pixel's gradient), a
   second-tier looser ratio, or a blocking test along the whole farther
   sweep all measured worse and were dropped.
+* sub-shear refinement (parabola through the minimum and its neighbours,
+  both criteria, in the settling and in the read-out): off -> on, same
+  code otherwise (64 shears, 0.047 px apart), BadPix(0.07) / BadPix(0.03):
+  lambertian FMC 12.31/23.68 -> 13.31/20.90, variance 4.66/14.47 ->
+  5.38/10.17; specular FMC 27.40/43.67 -> 29.40/40.18, variance
+  25.40/39.85 -> 26.60/35.46; thin FMC 44.77/58.36 -> 44.92/54.82,
+  variance 31.77/39.16 -> 31.60/37.09. It buys 3-4 points of BadPix(0.03)
+  and costs up to 2 of BadPix(0.07) (rounding to the grid already meets
+  0.07, the vertex of a skewed minimum can move out of it); a 5-point
+  least-squares parabola in the read-out changed either by < 0.4. Kept.
 * thin scene, what is left: with the bars' rays claimed from the ground truth
   (an oracle) the wall scores 17 % (FMC) / 8.5 % (variance) BadPix(0.07);
   the remaining gap is the ~1 px low-contrast wires, whose mixed pixels have
