@@ -6,7 +6,10 @@
 #           under the spatially adaptive flash (ToF depth -> filtered -> reprojected -> mask),
 #           over Modbus TCP from a simulator this stage starts on a free port (thesis ch. 7)
 # depth     the depth field of every view by the frequency minimization criterion (Sect. 6.3.1)
-# holo      the hologram, tile by tile, split into 2 speckle-reducing sets (Sect. 6.3.2)
+# holo      the hologram, tile by tile, split into 2 speckle-reducing sets (Sect. 6.3.2);
+#           corresponding sources snapped to one point, so views between the cameras are coherent
+# holo_exact  the same with every source on its own ray (snap: false): what the inverse mapping
+#           reads back at the input cameras (snapping would shift odd views by up to half a pixel)
 # inverse   the hologram mapped back to a 5x5 light field (Sect. 6.5-6.6)
 # views     the wave camera: the centre view and a novel view between the cameras (Sect. 4.4)
 #
@@ -49,9 +52,13 @@ stages:
     exports:
       - {array: field, select: [0, 1], to: out/demo/hologram_amplitude.png, part: amplitude, normalize: true}
       - {array: field, select: [0, 1], to: out/demo/hologram_phase.png, part: phase, normalize: true}
+  holo_exact:
+    uses: hologram
+    inputs: {lightfield: capture, depth: depth}
+    params: {sets: 2, snap: false}
   inverse:
     uses: inverse
-    inputs: {hologram: holo}
+    inputs: {hologram: holo_exact}
     exports:
       - {array: lightfield, select: [2, 2], to: out/demo/inverse_centre.png}
       - {array: lightfield, to: out/demo/inverse_lightfield, format: hci}
