@@ -43,6 +43,31 @@ def test_demo_runs_end_to_end_and_writes_images(tmp_path, monkeypatch):
     assert again["view_novel"].key == run["view_novel"].key
 
 
+def test_hologram_workflow_goes_round_trip_from_an_hci_folder(tmp_path, monkeypatch):
+    # hologram.yaml on a tiny HCI folder: views at an input, a novel and a front position, and
+    # the inverse mapping's HCI folder, which read_hci reads back close to the input.
+    monkeypatch.chdir(tmp_path)
+    scene = scenes.get("two_planes")
+    baseline, f_px, z_f = default_setup(scene, (16, 16))
+    lfr = render_lightfield(scene, grid=(3, 3), baseline=baseline, focal_length_px=f_px,
+                            resolution=(16, 16), focus_distance=z_f, supersample=2)
+    write_hci(tmp_path / "lightfield", lfr.lightfield, lfr.attrs)
+    pipeline.run(ROOT / "workflows" / "hologram.yaml", progress=False,
+                 overrides=["depth.steps=16", "holo.sets=2", "view_input.view=[1, 1]", "view_novel.view=[0.5, 1.5]",
+                            "holo.chunk=256", "holo_exact.chunk=256"])
+    for name in ("view_input.png", "view_novel.png", "view_front_10cm.png"):
+        image = read_image(tmp_path / "out" / "hologram" / name)
+        assert np.isfinite(image).all() and image.max() > 0, name
+    back = read_hci(tmp_path / "out" / "hologram" / "inverse_lightfield")
+    assert back.lightfield.shape == lfr.lightfield.shape
+    inner = (slice(None), slice(None), slice(2, -2), slice(2, -2))
+    # 8-bit sRGB round trip of two textured planes through estimated depth at the workflow's
+    # oversampling 2 and 16 x 16 views: measured 21.5 dB (bench_roundtrip: 37 dB at oversampling
+    # 4 and 32 x 32 views); a view mapped to the wrong place or brightness reads < 15 dB
+    err = np.mean((back.lightfield[inner] - read_hci(tmp_path / "lightfield").lightfield[inner]) ** 2)
+    assert 10 * np.log10(1 / err) > 19
+
+
 def test_depth_workflow_reads_an_hci_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     scene = scenes.get("two_planes")
