@@ -70,6 +70,22 @@ def fill_holes(x, visible, nv, nu, out, known, prev):
     return True
 
 
+@njit(cache=True, inline="always")
+def _claim(claims, c_t0, c_s0, qt, qs, d, vc, uc, h, w):
+    """Point (qt, qs) of the centre view at disparity d claims its ray in every view (max = nearest)."""
+    nv, nu, hc, wc = claims.shape
+    for v in range(nv):
+        rt = int(math.floor(qt + d * (vc - v) + 0.5))
+        if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
+            continue
+        for u in range(nu):
+            rs = int(math.floor(qs + d * (uc - u) + 0.5))
+            if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
+                continue
+            if d > claims[v, u, rt - c_t0, rs - c_s0]:
+                claims[v, u, rt - c_t0, rs - c_s0] = d
+
+
 @njit(cache=True)
 def claim_rays(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w):
     """Let every point with a finite ``disparity`` claim the rays of its shear plane.
@@ -90,22 +106,11 @@ def claim_rays(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w):
     The point at centre pixel q with disparity d is seen in view (v, u) at
     q + d·(vc − v, uc − u); the nearest pixel there is its ray.
     """
-    nv, nu, hc, wc = claims.shape
     for a in range(disparity.shape[0]):
         for b in range(disparity.shape[1]):
             d = disparity[a, b]
-            if not math.isfinite(d):
-                continue
-            for v in range(nv):
-                rt = int(math.floor(q_t0 + a + d * (vc - v) + 0.5))
-                if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
-                    continue
-                for u in range(nu):
-                    rs = int(math.floor(q_s0 + b + d * (uc - u) + 0.5))
-                    if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
-                        continue
-                    if d > claims[v, u, rt - c_t0, rs - c_s0]:
-                        claims[v, u, rt - c_t0, rs - c_s0] = d
+            if math.isfinite(d):
+                _claim(claims, c_t0, c_s0, q_t0 + a, q_s0 + b, d, vc, uc, h, w)
 
 
 @njit(cache=True)
@@ -180,16 +185,7 @@ def claim_nearest_first(claims, c_t0, c_s0, disparity, q_t0, q_s0, vc, uc, h, w,
         if blocked:
             continue
         accepted[a, b] = True
-        for v in range(nv):
-            rt = int(math.floor(q_t0 + a + d * (vc - v) + 0.5))
-            if rt < 0 or rt >= h or rt < c_t0 or rt >= c_t0 + hc:
-                continue
-            for u in range(nu):
-                rs = int(math.floor(q_s0 + b + d * (uc - u) + 0.5))
-                if rs < 0 or rs >= w or rs < c_s0 or rs >= c_s0 + wc:
-                    continue
-                if d > claims[v, u, rt - c_t0, rs - c_s0]:
-                    claims[v, u, rt - c_t0, rs - c_s0] = d
+        _claim(claims, c_t0, c_s0, q_t0 + a, q_s0 + b, d, vc, uc, h, w)
     return accepted
 
 

@@ -18,6 +18,20 @@ from .criteria import plane_criterion
 from .occlusion import fill_holes
 
 
+
+@njit(cache=True, inline="always")
+def _bilinear_taps(pt, ps, h, w, r0, c0, nr, nc):
+    """Bilinear taps of image position (pt, ps), clamped to the image, in a grid starting at (r0, c0).
+
+    Returns (i0, j0, i1, j1, ft, fs): rows i0, i1 and columns j0, j1 of that grid and the weights
+    ft, fs of the second row and column.
+    """
+    qt = min(max(pt, 0.0), h - 1.0) - r0
+    qs = min(max(ps, 0.0), w - 1.0) - c0
+    i0 = max(0, min(int(math.floor(qt)), nr - 1))
+    j0 = max(0, min(int(math.floor(qs)), nc - 1))
+    return i0, j0, min(i0 + 1, nr - 1), min(j0 + 1, nc - 1), qt - i0, qs - j0
+
 @njit(cache=True)
 def _taps(ds_k, centre, n):
     """Integer offsets floor(d·(centre − i)) and the 4 cubic weights of each view row/column i."""
@@ -227,14 +241,7 @@ def readout(cost, k_t0, k_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0, out)
             best = np.inf
             kb = 0
             for k in range(steps):
-                qt = min(max(t + ds[k] * dv, 0.0), h - 1.0) - k_t0
-                qs = min(max(s + ds[k] * du, 0.0), w - 1.0) - k_s0
-                i0 = max(0, min(int(math.floor(qt)), hk - 1))
-                j0 = max(0, min(int(math.floor(qs)), wk - 1))
-                i1 = min(i0 + 1, hk - 1)
-                j1 = min(j0 + 1, wk - 1)
-                ft = qt - i0
-                fs = qs - j0
+                i0, j0, i1, j1, ft, fs = _bilinear_taps(t + ds[k] * dv, s + ds[k] * du, h, w, k_t0, k_s0, hk, wk)
                 c = ((1.0 - ft) * ((1.0 - fs) * cost[k, i0, j0] + fs * cost[k, i0, j1])
                      + ft * ((1.0 - fs) * cost[k, i1, j0] + fs * cost[k, i1, j1]))
                 vals[k] = c
@@ -362,12 +369,7 @@ def needed_points(need, g_t0, g_s0, ds, vc, uc, h, w, claims, c_t0, c_s0, t0, s0
             if claims[v, u, t - c_t0, s - c_s0] > -np.inf:
                 continue
             for k in range(steps):
-                qt = min(max(t + ds[k] * dv, 0.0), h - 1.0) - g_t0
-                qs = min(max(s + ds[k] * du, 0.0), w - 1.0) - g_s0
-                i0 = max(0, min(int(math.floor(qt)), hn - 1))
-                j0 = max(0, min(int(math.floor(qs)), wn - 1))
-                i1 = min(i0 + 1, hn - 1)
-                j1 = min(j0 + 1, wn - 1)
+                i0, j0, i1, j1, _, _ = _bilinear_taps(t + ds[k] * dv, s + ds[k] * du, h, w, g_t0, g_s0, hn, wn)
                 need[k, i0, j0] = True
                 need[k, i0, j1] = True
                 need[k, i1, j0] = True
