@@ -8,13 +8,21 @@ the view's aperture is 256 samples wide, centred. The cut-out is a 160^2 square 
 hologram) over one quadrant, i.e. 31 % of the aperture. The renderer's exposure is corrected by
 the known loss of window energy (sum w^2 T^2 / sum w^2) -- no fit to the image. Prints PSNR
 against the texture for the uncut hologram (the same-run baseline), the apodized and the hard
-cut, and the ringing of a single point source (energy farther than 6 px from its pixel).
+cut, and the ringing of a single point source (energy farther than 3 px from its pixel).
+
+Also printed per case: the diffraction bound, the PSNR of the texture blurred by the cut
+hologram's own point-spread function (the image of one point source through the same cut,
+measured in the same run). The remaining aperture is smaller and L-shaped, so its PSF is wider
+than the full aperture's: that blur, not the reconstruction, caps the cut view's PSNR (about
+30 dB here, while the uncut reconstruction is numerically near exact), so "keeps 90 % of the
+uncut PSNR" cannot hold once the uncut view is exact; the cut views are compared with the bound.
 """
 
 import sys
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import fftconvolve
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
@@ -45,6 +53,14 @@ def exposure(transmission):
     return float((w2 * t ** 2).sum() / w2.sum())
 
 
+def diffraction_bound(texture, psf_image):
+    """PSNR of ``texture`` blurred by a point's image (its PSF, 7x7 about its peak, normalised)."""
+    i, j = np.unravel_index(np.argmax(psf_image), psf_image.shape)
+    psf = psf_image[i - 3:i + 4, j - 3:j + 4]
+    blurred = fftconvolve(np.pad(texture, 3, mode="reflect"), psf[::-1, ::-1] / psf.sum(), mode="valid")
+    return psnr(blurred, texture)
+
+
 def main():
     rng = np.random.default_rng(0)
     t, s = np.mgrid[:RES, :RES]
@@ -62,9 +78,11 @@ def main():
     ref = view(field[:, 0])
     base = psnr(ref, texture)
     print(f"hologram {N}^2, aperture {APERTURE} samples, cut-out 25 % of the hologram (one quadrant)")
-    print(f"{'case':>22} {'PSNR dB':>8} {'of uncut':>8} {'ringing':>8}")
-    ring_ref = 1 - view(point[:, 0])[13:20, 13:20].sum() / view(point[:, 0]).sum()
-    print(f"{'uncut (baseline)':>22} {base:8.2f} {100.0:7.1f}% {ring_ref:8.4f}")
+    print(f"{'case':>22} {'PSNR dB':>8} {'of uncut':>8} {'ringing':>8} {'bound dB':>9} {'of bound':>8}")
+    pref = view(point[:, 0])
+    ring_ref = 1 - pref[13:20, 13:20].sum() / pref.sum()
+    bound = diffraction_bound(texture, pref)
+    print(f"{'uncut (baseline)':>22} {base:8.2f} {100.0:7.1f}% {ring_ref:8.4f} {bound:9.2f} {100 * base / bound:7.1f}%")
     for width, name in ((0.0, "hard cut"), (40e-6, "apodized 20 samples"), (80e-6, "apodized 40 samples")):
         params = cutout.Params(regions=region, apodization_width=width)
         cut = run_plan(cutout.STAGE, {"hologram": NodeView.from_numpy({"field": field}, attrs)}, params)
@@ -74,7 +92,8 @@ def main():
         pimg = view(pcut.arrays["field"][...][:, 0])
         ring = 1 - pimg[13:20, 13:20].sum() / pimg.sum()
         p = psnr(img, texture)
-        print(f"{name:>22} {p:8.2f} {100 * p / base:7.1f}% {ring:8.4f}")
+        bound = diffraction_bound(texture, pimg)
+        print(f"{name:>22} {p:8.2f} {100 * p / base:7.1f}% {ring:8.4f} {bound:9.2f} {100 * p / bound:7.1f}%")
     print("ringing: fraction of a point source's light farther than 3 px from its pixel (cosine-apodized camera)")
 
 
