@@ -124,7 +124,7 @@ def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
     return scipy.fft.next_fast_len(min(max(n, need), max(n, limit)))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _splat(spec, r0, r1, c0, c1, scale, cs, ct, f, out):
     # Every bin of the centred rows r0..r1 / columns c0..c1 adds its energy to the pixel(s) its
     # direction falls on: split between at most two pixels per axis by the overlap of the bin's
@@ -214,9 +214,14 @@ def pixel_samples(spec, *, pitch, wavelength, resolution, focal_length_px, princ
     r1 = int(np.clip(np.ceil(beta.max() * scale) + size // 2 + margin + 1, r0, size))
     c0 = int(np.clip(np.floor(alpha.min() * scale) + size // 2 - margin, 0, size))
     c1 = int(np.clip(np.ceil(alpha.max() * scale) + size // 2 + margin + 1, c0, size))
-    out = np.zeros((h, w), np.float64)
-    _splat(spec, r0, r1, c0, c1, scale, float(cs), float(ct), f, out)
-    return out
+    # Two threads over halves of the bin rows, each into its own image (bins of both halves can
+    # land on one pixel), summed.
+    mid = (r0 + r1) // 2
+    outs = [np.zeros((h, w), np.float64) for _ in range(2)]
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lambda job: _splat(spec, job[0], job[1], c0, c1, scale, float(cs), float(ct), f, job[2]),
+                      [(r0, mid, outs[0]), (mid, r1, outs[1])]))
+    return outs[0] + outs[1]
 
 
 def form_image(field, pupil_quadrant, w2, *, pitch, wavelength, resolution, principal_point, focal_length_px,
