@@ -25,6 +25,7 @@ import scipy.fft
 
 from stages.optics.cache import TransferCache
 from stages.optics.camera import aperture_mask, apodization as cosine_window, thin_lens
+from stages.optics.splat import deposit
 
 APERTURE_SHAPES = ("circular", "rectangular")
 APODIZATIONS = ("cosine", "none")
@@ -127,10 +128,9 @@ def fft_size(n, *, pitch, wavelength, focal_length_px, limit=16384):
 @numba.njit(cache=True, nogil=True)
 def _splat(spec, r0, r1, c0, c1, scale, cs, ct, f, out):
     # Every bin of the centred rows r0..r1 / columns c0..c1 adds its energy to the pixel(s) its
-    # direction falls on: split between at most two pixels per axis by the overlap of the bin's
-    # extent (mapped into pixels with the local Jacobian) with the pixels' unit intervals.
+    # direction falls on (stages.optics.splat.deposit), its extent being one bin mapped into
+    # pixels with the local Jacobian of Eq. 4.6.
     size = spec.shape[0]
-    h, w = out.shape
     for i in range(r0, r1):
         beta = (i - size // 2) / scale
         iy = (i - size // 2) % size
@@ -146,23 +146,8 @@ def _splat(spec, r0, r1, c0, c1, scale, cs, ct, f, out):
                 continue
             s = cs - f * alpha / g
             t = ct + f * beta / g
-            hs = 0.5 * f * (1.0 - beta * beta) / (g2 * g * scale)
-            ht = 0.5 * f * (1.0 - alpha * alpha) / (g2 * g * scale)
-            ks = int(math.floor(s - hs + 0.5))
-            kt = int(math.floor(t - ht + 0.5))
-            ws0 = min(1.0, (ks + 0.5 - (s - hs)) / (2 * hs))
-            wt0 = min(1.0, (kt + 0.5 - (t - ht)) / (2 * ht))
-            for a in range(2):
-                tt = kt + a
-                wt = wt0 if a == 0 else 1.0 - wt0
-                if wt <= 0.0 or tt < 0 or tt >= h:
-                    continue
-                for b in range(2):
-                    ss = ks + b
-                    ws = ws0 if b == 0 else 1.0 - ws0
-                    if ws <= 0.0 or ss < 0 or ss >= w:
-                        continue
-                    out[tt, ss] += e * wt * ws
+            deposit(out, e, t, s, 0.5 * f * (1.0 - alpha * alpha) / (g2 * g * scale),
+                    0.5 * f * (1.0 - beta * beta) / (g2 * g * scale))
 
 
 def pixel_samples(spec, *, pitch, wavelength, resolution, focal_length_px, principal_point=None):

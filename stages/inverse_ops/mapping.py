@@ -37,6 +37,7 @@ import functools
 import numpy as np
 
 from stages.inverse_ops.stft import window
+from stages.optics.splat import splat_samples
 
 #: Largest RMS residual aberration blur (pixels) :func:`zones_for` accepts: added in quadrature to
 #: the diffraction spot (RMS about 0.25 px at 4 bins per pixel) it widens it by under 10 %.
@@ -124,14 +125,6 @@ def bin_widths(t, s):
     return ht, hs
 
 
-def _cell_split(p, half):
-    """First pixel i0 and the share going to i0 + 1 of bin cells [p - half, p + half] on pixel cells [i - 1/2, i + 1/2)."""
-    half = np.clip(np.nan_to_num(half), 1e-9, 0.5)
-    i0 = np.floor(p - half + 0.5)
-    share = np.clip((p + half - (i0 + 0.5)) / (2 * half), 0.0, 1.0)
-    return i0.astype(np.int64), share
-
-
 def splat(energy, t, s, resolution, *, widths=None):
     """Splat per-bin energies onto pixels with weights that add up to one for every bin.
 
@@ -153,25 +146,10 @@ def splat(energy, t, s, resolution, *, widths=None):
     -------
     ndarray, shape (h, w), float64
         A partition of unity: the total is the energy of the bins inside the image
-        and the share of a bin that falls beyond the border is lost.
+        and the share of a bin that falls beyond the border is lost
+        (:func:`stages.optics.splat.splat_samples`).
     """
-    h, w = resolution
-    ok = np.isfinite(t) & np.isfinite(s) & (t > -1) & (t < h) & (s > -1) & (s < w)
-    e = np.asarray(energy, np.float64)[ok]
-    if widths is None:
-        t0, s0 = np.floor(t[ok]).astype(np.int64), np.floor(s[ok]).astype(np.int64)
-        ft, fs = t[ok] - t0, s[ok] - s0
-    else:
-        t0, ft = _cell_split(t[ok], widths[0][ok])
-        s0, fs = _cell_split(s[ok], widths[1][ok])
-    keep = (t0 >= -1) & (t0 < h) & (s0 >= -1) & (s0 < w)
-    t0, s0, ft, fs, e = t0[keep], s0[keep], ft[keep], fs[keep], e[keep]
-    out = np.zeros((h + 2) * (w + 2))
-    for dt, ws_t in ((0, 1 - ft), (1, ft)):
-        for ds, ws_s in ((0, 1 - fs), (1, fs)):
-            idx = (t0 + dt + 1) * (w + 2) + (s0 + ds + 1)     # one pixel of margin holds the lost shares
-            out += np.bincount(idx, weights=e * ws_t * ws_s, minlength=out.size)
-    return out.reshape(h + 2, w + 2)[1:-1, 1:-1]
+    return splat_samples(energy, t, s, resolution, half_widths=widths)
 
 
 def fold(p, pixels, reach=None):
