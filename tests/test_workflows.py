@@ -43,15 +43,21 @@ def test_demo_runs_end_to_end_and_writes_images(tmp_path, monkeypatch):
     assert again["view_novel"].key == run["view_novel"].key
 
 
+def _two_planes_hci_folder(path, *, grid, resolution):
+    """The "two_planes" scene rendered as an HCI-layout folder at ``path``; returns the render."""
+    scene = scenes.get("two_planes")
+    baseline, f_px, z_f = default_setup(scene, resolution)
+    lfr = render_lightfield(scene, grid=grid, baseline=baseline, focal_length_px=f_px,
+                            resolution=resolution, focus_distance=z_f, supersample=2)
+    write_hci(path, lfr.lightfield, lfr.attrs)
+    return lfr
+
+
 def test_hologram_workflow_goes_round_trip_from_an_hci_folder(tmp_path, monkeypatch):
     # hologram.yaml on a tiny HCI folder: views at an input, a novel and a front position, and
     # the inverse mapping's HCI folder, which read_hci reads back close to the input.
     monkeypatch.chdir(tmp_path)
-    scene = scenes.get("two_planes")
-    baseline, f_px, z_f = default_setup(scene, (16, 16))
-    lfr = render_lightfield(scene, grid=(3, 3), baseline=baseline, focal_length_px=f_px,
-                            resolution=(16, 16), focus_distance=z_f, supersample=2)
-    write_hci(tmp_path / "lightfield", lfr.lightfield, lfr.attrs)
+    lfr = _two_planes_hci_folder(tmp_path / "lightfield", grid=(3, 3), resolution=(16, 16))
     pipeline.run(ROOT / "workflows" / "hologram.yaml", progress=False,
                  overrides=["depth.steps=16", "holo.sets=2", "view_input.view=[1, 1]", "view_novel.view=[0.5, 1.5]",
                             "holo.chunk=256", "holo_exact.chunk=256"])
@@ -70,11 +76,7 @@ def test_hologram_workflow_goes_round_trip_from_an_hci_folder(tmp_path, monkeypa
 
 def test_depth_workflow_reads_an_hci_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    scene = scenes.get("two_planes")
-    baseline, f_px, z_f = default_setup(scene, (32, 32))
-    lfr = render_lightfield(scene, grid=(9, 9), baseline=baseline, focal_length_px=f_px,
-                            resolution=(32, 32), focus_distance=z_f, supersample=2)
-    write_hci(tmp_path / "lightfield", lfr.lightfield, lfr.attrs)
+    lfr = _two_planes_hci_folder(tmp_path / "lightfield", grid=(9, 9), resolution=(32, 32))
     pipeline.run(ROOT / "workflows" / "depth.yaml", overrides=["depth.steps=32"], progress=False)
     disparity = read_pfm(tmp_path / "out" / "depth" / "disparity_centre.pfm")
     truth = lfr.disparity[4, 4]
