@@ -24,6 +24,10 @@ from stages.depth.grey import principal_axis
 VERSION = "2"
 
 
+#: Search margin (px per view step) either side of a light field's single recorded disparity.
+DEGENERATE_RANGE_MARGIN = 1.0
+
+
 @dataclass(frozen=True)
 class Params:
     """Parameters of the depth reconstruction (see :func:`stages.depth.reconstruct.estimate`)."""
@@ -71,6 +75,10 @@ def _geometry(inputs, params):
     if not rng:
         raise ValueError("depth_field.disparity_range is empty and the light field has no "
                          "'disparity_range' attr: give disparity_range: [dmin, dmax] (pixels per view step)")
+    if not params.disparity_range and len(rng) == 2 and float(rng[0]) == float(rng[1]):
+        # A light field that records one disparity (a single fronto-parallel plane) would leave
+        # nothing to search: search one pixel per view step either side of it instead.
+        rng = (float(rng[0]) - DEGENERATE_RANGE_MARGIN, float(rng[1]) + DEGENERATE_RANGE_MARGIN)
     return shape, check_range(rng), attrs
 
 

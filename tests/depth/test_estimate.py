@@ -162,3 +162,22 @@ def test_bad_one_pass_confidence():
     lf, _ = plane_lf(0.1, size=(8, 8))
     with pytest.raises(ValueError, match="one_pass_confidence"):
         estimate(lf, disparity_range=(-1.0, 1.0), steps=8, one_pass_confidence=0.0)
+
+
+def test_a_light_field_recording_a_single_disparity_is_searched_around_it():
+    # A fronto-parallel plane's light field records disparity_range [d, d]; the stage searches
+    # d -+ 1 px per view step instead of refusing, and finds the plane (an explicit empty range
+    # given by the user is still refused, see the bad-input tests).
+    from stages.scene import default_setup, render_lightfield, scenes
+    scene = scenes.get("plane")
+    b, f, zf = default_setup(scene, (32, 32))
+    lfr = render_lightfield(scene, grid=(5, 5), baseline=b, focal_length_px=f, resolution=(32, 32),
+                            focus_distance=zf, supersample=2)
+    d = float(lfr.disparity[2, 2, 0, 0])
+    assert lfr.attrs["disparity_range"][0] == lfr.attrs["disparity_range"][1]
+    out = run_plan(STAGE, {"lightfield": NodeView.from_numpy({"lightfield": lfr.lightfield}, lfr.attrs)},
+                   Params(steps=33))
+    assert out.attrs["disparity_range"] == [d - 1.0, d + 1.0]
+    centre = out.arrays["disparity"][2, 2][4:-4, 4:-4]
+    # the scene renderer's pixel-scale noise texture at 32^2: measured median error 0.047 px
+    assert np.median(np.abs(centre - d)) < 0.1
