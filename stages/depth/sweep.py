@@ -32,6 +32,14 @@ def _bilinear_taps(pt, ps, h, w, r0, c0, nr, nc):
     j0 = max(0, min(int(math.floor(qs)), nc - 1))
     return i0, j0, min(i0 + 1, nr - 1), min(j0 + 1, nc - 1), qt - i0, qs - j0
 
+
+@njit(cache=True, inline="always")
+def _cubic(f):
+    """The 4 cubic convolution weights (Keys, a = -1/2) of taps -1, 0, 1, 2 at fraction f."""
+    return (((-0.5 * f + 1.0) * f - 0.5) * f, (1.5 * f - 2.5) * f * f + 1.0,
+            ((-1.5 * f + 2.0) * f + 0.5) * f, (0.5 * f - 0.5) * f * f)
+
+
 @njit(cache=True)
 def _taps(ds_k, centre, n):
     """Integer offsets floor(d·(centre − i)) and the 4 cubic weights of each view row/column i."""
@@ -42,10 +50,7 @@ def _taps(ds_k, centre, n):
         o = int(math.floor(p))
         f = p - o
         off[i] = o
-        wts[i, 0] = ((-0.5 * f + 1.0) * f - 0.5) * f
-        wts[i, 1] = (1.5 * f - 2.5) * f * f + 1.0
-        wts[i, 2] = ((-1.5 * f + 2.0) * f + 0.5) * f
-        wts[i, 3] = (0.5 * f - 0.5) * f * f
+        wts[i, 0], wts[i, 1], wts[i, 2], wts[i, 3] = _cubic(f)
     return off, wts
 
 
@@ -292,18 +297,12 @@ def sweep_unmasked(grey, g_t0, g_s0, t0, s0, ds, vc, uc, fv, fu, gain, inv_lam1,
                 pt = t + d * (vc - v) - g_t0
                 i0 = int(math.floor(pt))
                 f = pt - i0
-                w0 = ((-0.5 * f + 1.0) * f - 0.5) * f
-                w1 = (1.5 * f - 2.5) * f * f + 1.0
-                w2 = ((-1.5 * f + 2.0) * f + 0.5) * f
-                w3 = (0.5 * f - 0.5) * f * f
+                w0, w1, w2, w3 = _cubic(f)
                 for u in range(nu):
                     ps = s0 + d * (uc - u) - g_s0
                     j0 = int(math.floor(ps))
                     g = ps - j0
-                    b0 = ((-0.5 * g + 1.0) * g - 0.5) * g
-                    b1 = (1.5 * g - 2.5) * g * g + 1.0
-                    b2 = ((-1.5 * g + 2.0) * g + 0.5) * g
-                    b3 = (0.5 * g - 0.5) * g * g
+                    b0, b1, b2, b3 = _cubic(g)
                     img = grey[v, u]
                     for c in range(ns + 3):
                         j = j0 - 1 + c
