@@ -4,6 +4,8 @@ The forward mapping M: one point source per light-field ray, at the ray's depth,
 amplitude sqrt(I) per wavelength, evaluated only over the (overlapping, linearly blended)
 hologram tile T_uv of the camera that saw the ray. A hologram chunk is computed from exactly
 the sources whose tile footprints overlap it, so holograms of any size run chunk by chunk.
+With ``visibility`` = m > 1 each tile is split into m x m sub-tiles that emit what a pinhole at
+their centre sees (:mod:`stages.holo.visibility`, our extension for views between the cameras).
 
 Node format
 -----------
@@ -30,6 +32,7 @@ from stages.contract import ArraySpec, Input, Plan, Stage
 from stages.holo.pointsum import point_sum
 from stages.holo.sources import view_sources
 from stages.holo.tiles import derive_geometry
+from stages.holo.visibility import candidates, subtile_weights, neighbours, subtile_centre, visible
 from stages.speckle import assign_sets
 
 EVALUATORS = ("exact", "layered")
@@ -50,12 +53,13 @@ class Params:
     evaluator: str = "exact"
     tolerance: float = 0.01
     chunk: int = 512
+    visibility: int = 1
 
     def __post_init__(self):
         object.__setattr__(self, "wavelengths", tuple(float(x) for x in self.wavelengths))
         if self.evaluator not in EVALUATORS:
             raise ValueError(f"evaluator: {self.evaluator!r} must be one of {EVALUATORS}")
-        for name in ("sets", "iterations", "chunk"):
+        for name in ("sets", "iterations", "chunk", "visibility"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name}: {getattr(self, name)} must be >= 1")
         if not self.tolerance > 0:
@@ -104,37 +108,100 @@ def plan(inputs, params):
     return Plan({"field": spec}, tiles=(math.ceil(ny / ch[0]), math.ceil(nx / ch[1])), attrs=attrs)
 
 
+def _view_data(geometry, inputs, v, u):
+    """Colours, depth and disparity of view (v, u) (disparity derived from depth if absent)."""
+    lf = inputs["lightfield"].arrays["lightfield"]
+    depth, disparity = _depth_arrays(inputs)
+    z = np.asarray(depth[v, u], np.float64)
+    if disparity is not None:
+        d = np.asarray(disparity[v, u], np.float64)
+    else:
+        with np.errstate(divide="ignore"):
+            d = geometry.focal_length_px * geometry.baseline * (1 / z - 1 / geometry.focus_distance)
+    return {"view": (v, u), "colours": np.asarray(lf[v, u], np.float64), "depth": z, "disparity": d}
+
+
+def _support(w, start):
+    """[i0, i1) of the non-zero weights ``w`` (samples from ``start``), relative to the chunk."""
+    nz = np.nonzero(w > 0)[0]
+    return (int(nz[0]), int(nz[-1]) + 1) if nz.size else (0, 0)
+
+
 def chunk_sources(geometry, inputs, rows, cols, params):
     """Sources whose tile footprints overlap the chunk ``rows`` x ``cols`` (slices of samples).
 
-    Returns a list of (view sources dict, footprint (r0, r1, c0, c1) relative to the chunk,
-    blending weights (wy, wx)) for each view (v, u) whose widened tile meets the chunk.
+    Returns a list of (source spec, footprint (r0, r1, c0, c1) relative to the chunk,
+    blending weights (wy, wx)), one per view (v, u) whose widened tile meets the chunk, or with
+    ``params.visibility`` = m > 1 one per sub-tile of those tiles (:mod:`stages.holo.visibility`);
+    a sub-tile's spec names its centre and carries its neighbouring views' data too.
     """
-    lf = inputs["lightfield"].arrays["lightfield"]
-    depth, disparity = _depth_arrays(inputs)
     nv, nu = geometry.grid
+    m = int(params.visibility)
+    r_idx, c_idx = np.arange(rows.start, rows.stop), np.arange(cols.start, cols.stop)
+    cache = {}
+
+    def data(v, u):
+        if (v, u) not in cache:
+            cache[v, u] = _view_data(geometry, inputs, v, u)
+        return cache[v, u]
+
     out = []
     for v in range(nv):
         r0, r1 = geometry.tile_range(v, 0)
-        r0, r1 = max(r0, rows.start), min(r1, rows.stop)
-        if r1 <= r0:
+        if min(r1, rows.stop) <= max(r0, rows.start):
             continue
         for u in range(nu):
             c0, c1 = geometry.tile_range(u, 1)
-            c0, c1 = max(c0, cols.start), min(c1, cols.stop)
-            if c1 <= c0:
+            if min(c1, cols.stop) <= max(c0, cols.start):
                 continue
-            z = np.asarray(depth[v, u], np.float64)
-            if disparity is not None:
-                d = np.asarray(disparity[v, u], np.float64)
-            else:
-                with np.errstate(divide="ignore"):
-                    d = geometry.focal_length_px * geometry.baseline * (1 / z - 1 / geometry.focus_distance)
-            src = {"view": (v, u), "colours": np.asarray(lf[v, u], np.float64), "depth": z, "disparity": d}
-            wy = geometry.blend_weights(v, 0, np.arange(rows.start, rows.stop))
-            wx = geometry.blend_weights(u, 1, np.arange(cols.start, cols.stop))
-            out.append((src, (r0 - rows.start, r1 - rows.start, c0 - cols.start, c1 - cols.start), (wy, wx)))
+            wy = geometry.blend_weights(v, 0, r_idx)
+            wx = geometry.blend_weights(u, 1, c_idx)
+            if m == 1:
+                fp = (max(r0, rows.start) - rows.start, min(r1, rows.stop) - rows.start,
+                      max(c0, cols.start) - cols.start, min(c1, cols.stop) - cols.start)
+                out.append((data(v, u), fp, (wy, wx)))
+                continue
+            py, px = geometry.tile_position(v, 0, r_idx), geometry.tile_position(u, 1, c_idx)
+            for jv in range(m):
+                sy = (wy * subtile_weights(py, m, jv, geometry.overlap)).astype(np.float32)
+                fy = _support(sy, rows.start)
+                if fy[1] <= fy[0]:
+                    continue
+                for ju in range(m):
+                    sx = (wx * subtile_weights(px, m, ju, geometry.overlap)).astype(np.float32)
+                    fx = _support(sx, cols.start)
+                    if fx[1] <= fx[0]:
+                        continue
+                    spec = dict(data(v, u), centre=subtile_centre(geometry, v, u, jv, ju, m), spacing=1 / m,
+                                others=[data(*q) for q in neighbours(geometry, v, u, jv, ju, m)])
+                    out.append((spec, fy + fx, (sy, sx)))
     return out
+
+
+def _subtile_sources(geometry, spec, own, others):
+    """The sources sub-tile ``spec`` emits: own and adopted ones visible from its centre.
+
+    Adopted sources keep their cell's phase and position; their amplitude is rescaled from
+    their own camera's distance to this tile camera's (the unit-amplitude convention).
+    """
+    cand = candidates(own, others)
+    cam = np.array([*geometry.camera(*own["view"]), 0.0])
+    parts = {key: [] for key in ("positions", "amplitudes", "phases", "cells")}
+    for o, src in enumerate([own] + others):
+        idx = cand["index"][cand["origin"] == o]
+        for key in parts:
+            parts[key].append(src[key][idx])
+        if o:
+            p = src["positions"][idx]
+            other = np.array([*geometry.camera(*src["view"]), 0.0])
+            parts["amplitudes"][-1] = parts["amplitudes"][-1] * (
+                np.linalg.norm(p - cam, axis=-1) / np.linalg.norm(p - other, axis=-1))[:, None]
+    out = {key: np.concatenate(val) for key, val in parts.items()}
+    f, b, zf = geometry.focal_length_px, geometry.baseline, geometry.focus_distance
+    parallax = np.max(np.abs(f * b * (-1 / out["positions"][:, 2] - 1 / zf)), initial=0.0)
+    keep = visible(geometry, out["positions"], spec["centre"], own=cand["origin"] == 0, pixels=own["pixels"],
+                   margin=parallax * spec["spacing"])
+    return {key: val[keep] for key, val in out.items()}
 
 
 def evaluate_chunk(geometry, views, shape, origin, params):
@@ -152,8 +219,19 @@ def evaluate_chunk(geometry, views, shape, origin, params):
         from stages.holo.layered import layered_sum as evaluate
     extra = {} if params.evaluator == "exact" else {"tolerance": params.tolerance}
     for it in range(params.iterations):
-        per_view = [view_sources(geometry, *src["view"], src["colours"], src["depth"], src["disparity"],
-                                 seed=params.seed * 1_000_003 + it, snap=params.snap) for src, _, _ in views]
+        seed = params.seed * 1_000_003 + it
+        cache = {}
+
+        def sources(src):
+            if src["view"] not in cache:
+                cache[src["view"]] = dict(view_sources(geometry, *src["view"], src["colours"], src["depth"],
+                                                       src["disparity"], seed=seed, snap=params.snap),
+                                          view=src["view"])
+            return cache[src["view"]]
+
+        per_view = [sources(src) if "centre" not in src else
+                    _subtile_sources(geometry, src, sources(src), [sources(o) for o in src["others"]])
+                    for src, _, _ in views]
         sets = [assign_sets(s["cells"], params.sets) for s in per_view]
         for k_set in range(params.sets):
             sel = [sets[i] == k_set for i in range(len(views))]

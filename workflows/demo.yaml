@@ -7,7 +7,9 @@
 #           over Modbus TCP from a simulator this stage starts on a free port (thesis ch. 7)
 # depth     the depth field of every view by the frequency minimization criterion (Sect. 6.3.1)
 # holo      the hologram, tile by tile, split into 2 speckle-reducing sets (Sect. 6.3.2);
-#           corresponding sources snapped to one point, so views between the cameras are coherent
+#           corresponding sources snapped to one point, so views between the cameras are coherent,
+#           and 3x3 sub-tiles per tile that emit what their centre sees (visibility: 3), so that
+#           depth edges in views between the cameras are neither dark nor double-exposed
 # holo_exact  the same with every source on its own ray (snap: false): what the inverse mapping
 #           reads back at the input cameras (snapping would shift odd views by up to half a pixel)
 # inverse   the hologram mapped back to a 5x5 light field (Sect. 6.5-6.6)
@@ -48,7 +50,7 @@ stages:
   holo:
     uses: hologram
     inputs: {lightfield: capture, depth: depth}
-    params: {sets: 2}
+    params: {sets: 2, visibility: 3}
     exports:
       - {array: field, select: [0, 1], to: out/demo/hologram_amplitude.png, part: amplitude, normalize: true}
       - {array: field, select: [0, 1], to: out/demo/hologram_phase.png, part: phase, normalize: true}

@@ -12,8 +12,10 @@
 # in front of the hologram (z >= 0). Images are written as 16-bit PNG and float EXR (linear).
 #
 # Two holograms: `holo` snaps corresponding sources onto one point (coherent views between the
-# cameras), `holo_exact` keeps every source on its own ray (snap: false), which is what the
-# inverse mapping reads back at the input cameras (snapping shifts odd views by up to 1/2 px).
+# cameras) and emits from 3x3 sub-tiles per tile what each one's centre sees (`visibility: 3`:
+# no dark or double-exposed bands along depth edges in views between the cameras);
+# `holo_exact` keeps every source on its own ray (snap: false), which is what the inverse
+# mapping reads back at the input cameras (snapping shifts odd views by up to 1/2 px).
 #
 # Cost: a 9x9 HCI light field of 512x512 views gives a ~12k x 12k hologram (two of them here);
 # the layered evaluator and 1024-sample chunks keep each to one pass over each chunk's ~1e6
@@ -31,7 +33,8 @@ stages:
   holo:
     uses: hologram
     inputs: {lightfield: lightfield, depth: depth}
-    params: {oversampling: 2.0, sets: 4, overlap: 0.25, evaluator: layered, tolerance: 0.01, chunk: 1024}
+    params: {oversampling: 2.0, sets: 4, overlap: 0.25, evaluator: layered, tolerance: 0.01, chunk: 1024,
+             visibility: 3}
   view_input:
     uses: render
     inputs: {hologram: holo}

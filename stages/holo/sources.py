@@ -95,7 +95,8 @@ def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0, snap=True
     Returns
     -------
     dict with ``positions`` (n, 3) m, ``amplitudes`` (n, n_wavelengths), ``phases`` (n,) rad,
-    ``cells`` (n, 3) int (centre-view cell, also the speckle-set key).
+    ``cells`` (n, 3) int (centre-view cell, also the speckle-set key), ``pixels`` (n,) int (the
+    ray's flat pixel index t * w + s in the view).
     """
     nw = len(geometry.wavelengths)
     colours = np.asarray(colours, np.float64)
@@ -124,4 +125,5 @@ def view_sources(geometry, v, u, colours, depth, disparity, *, seed=0, snap=True
         pos = np.where(np.isfinite(snapped), snapped, pos)
     r0 = np.linalg.norm(pos - np.array([xu, yv, 0.0]), axis=-1)
     amp = np.sqrt(np.clip(intensity[ok], 0, None)) * r0[:, None]
-    return {"positions": pos, "amplitudes": amp, "phases": cell_phase(cells, seed), "cells": cells}
+    return {"positions": pos, "amplitudes": amp, "phases": cell_phase(cells, seed), "cells": cells,
+            "pixels": np.flatnonzero(ok)}

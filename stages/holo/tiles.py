@@ -50,6 +50,15 @@ class HologramGeometry:
         hi = (centre + half) / self.pitch + self.shape[axis] / 2
         return max(0, math.ceil(lo - 1e-9)), min(self.shape[axis], math.floor(hi + 1e-9) + 1)
 
+    def tile_position(self, index, axis, samples):
+        """Position of samples along ``axis`` in units of b, tile ``index``'s camera at 0.
+
+        Positive towards the next tile (increasing u along x, increasing v along -y).
+        """
+        n_tiles = self.grid[axis]
+        x = (np.asarray(samples, np.float64) - self.shape[axis] / 2) * self.pitch
+        return x / self.baseline * (1 if axis == 1 else -1) + (n_tiles - 1) / 2 - index
+
     def blend_weights(self, index, axis, samples):
         """Linear blending weight of tile ``index`` along ``axis`` at sample indices ``samples``.
 
@@ -57,9 +66,7 @@ class HologramGeometry:
         outermost tiles keep weight 1 up to the hologram's edge. Weights of all tiles sum to 1.
         """
         n_tiles = self.grid[axis]
-        x = (np.asarray(samples, np.float64) - self.shape[axis] / 2) * self.pitch
-        # position along the tile axis in units of tiles, tile `index` centred on 0
-        pos = x / self.baseline * (1 if axis == 1 else -1) + (n_tiles - 1) / 2 - index
+        pos = self.tile_position(index, axis, samples)
         ramp = max(self.overlap, 1e-6)  # overlap 0: a hard edge, shared 50/50 on a border sample
         w = np.clip((0.5 + ramp / 2 - np.abs(pos)) / ramp, 0.0, 1.0)
         if index == 0:

@@ -92,17 +92,20 @@ def forward_warp(lf, depth, disparity, attrs, vu, oversampling, snap=True):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="lambertian", help="scene of stages.scene (lambertian, two_planes, ...)")
     ap.add_argument("--resolution", type=int, default=40)
     ap.add_argument("--grid", type=int, default=3)
     ap.add_argument("--aperture", type=float, default=1.0, help="camera aperture in baselines")
     ap.add_argument("--sets", type=int, default=4)
     ap.add_argument("--oversampling", type=float, default=4.0)
+    ap.add_argument("--visibility", type=int, default=1,
+                    help="hologram visibility: sub-tiles per tile axis that emit what their centre sees (1 = thesis)")
     ap.add_argument("--no-snap", action="store_true", help="hologram snap=False (sources at their own rays' points)")
     ap.add_argument("--baseline-scale", type=float, default=1.0,
                     help="scale the scene's default baseline (disparities ~1.8 px) by this factor")
     args = ap.parse_args()
     grid, res = (args.grid, args.grid), (args.resolution, args.resolution)
-    scene = scenes.get("lambertian")
+    scene = scenes.get(args.scene)
     b, f, zf = default_setup(scene, res)
     b *= args.baseline_scale
     setup = dict(grid=grid, baseline=b, focal_length_px=f, resolution=res, focus_distance=zf)
@@ -117,7 +120,8 @@ def main():
     t_depth = time.perf_counter() - t
     est_disp = est.arrays["disparity"][:]
     bad = np.mean(np.abs(est_disp - lfr.disparity) > 0.07)
-    hp = hologram.Params(oversampling=args.oversampling, sets=args.sets, evaluator="layered", snap=not args.no_snap)
+    hp = hologram.Params(oversampling=args.oversampling, sets=args.sets, evaluator="layered", snap=not args.no_snap,
+                         visibility=args.visibility)
     holos, times = {}, {}
     for name, depth_node in (("ground-truth depth", None), ("estimated depth", est)):
         inputs = {"lightfield": node} if depth_node is None else {"lightfield": node, "depth": depth_node}
@@ -125,9 +129,9 @@ def main():
         holos[name] = run_plan(hologram.STAGE, inputs, hp)
         times[name] = time.perf_counter() - t
     shape = holos["ground-truth depth"].attrs["shape"]
-    print(f"# lambertian scene, {grid[0]}x{grid[1]} views of {res[0]}x{res[1]}, disparity range "
+    print(f"# {args.scene} scene, {grid[0]}x{grid[1]} views of {res[0]}x{res[1]}, disparity range "
           f"{[round(x, 2) for x in lfr.attrs['disparity_range']]} px; hologram {shape[0]}x{shape[1]}, "
-          f"{args.sets} sets, oversampling {args.oversampling}, snap {hp.snap}; camera aperture {args.aperture} b; "
+          f"{args.sets} sets, oversampling {args.oversampling}, snap {hp.snap}, visibility {hp.visibility}; camera aperture {args.aperture} b; "
           f"depth_field BadPix(0.07) {bad:.1%} ({t_depth:.0f} s); holograms {times['ground-truth depth']:.0f} s "
           f"/ {times['estimated depth']:.0f} s; load average {os.getloadavg()[0]:.1f}")
     print("| view (v, u) | LF interpolation, no depth | hologram, ground-truth depth | hologram, estimated depth "
