@@ -1,27 +1,36 @@
 """Novel views: wave-camera rendering of the hologram vs light-field interpolation without depth.
 
-Run: python tests/benchmarks/bench_novel_view.py [--resolution 40] [--grid 3] [--oversampling 4] [--aperture 1.0]
-     [--baseline-scale 1] [--no-snap]
+Run: python tests/benchmarks/bench_novel_view.py [--scenes two_planes,lambertian] [--baseline-scale 3]
+     [--oversampling 8] [--aperture 0.3] [--visibility 3] [--resolution 40] [--grid 3] [--sets 4] [--no-snap]
 
-The project's scene renderer draws the "lambertian" scene as a grid x grid light field (exact
-depth) and, as ground truth, the pinhole views at novel positions between the cameras (same
-sensor-shift convention). Each novel view is made
+For each scene the project's scene renderer draws a grid x grid light field (exact depth) and, as
+ground truth, the pinhole views at novel positions between the cameras (same sensor-shift
+convention). Each novel view is made
   * by plain light-field interpolation without depth: bilinear blend of the neighbouring views
     at the same pixel (focus plane at the zero-disparity depth: the ghosting of Fig. 6.10c);
-  * by the wave camera from the hologram of the light field with ground-truth depth;
-  * by the wave camera from the hologram with depth estimated by the depth_field stage;
-  * as a geometric reference, by forward-warping the hologram's own point sources (ground-truth
-    depth, the same snapping) into the view: z-buffered bilinear splats, no wave optics. This is
-    what any renderer of the one-source-per-ray representation can reach at best with a
-    one-pixel reconstruction kernel.
-PSNR (dB) against the true view over the image minus a 4-pixel border. Also printed: the same
-for an input view, where interpolation is exact.
+  * by the wave camera from the hologram of the light field with ground-truth depth, and with
+    depth estimated by the depth_field stage (48 shears, stage defaults);
+  * with ``--visibility`` != 1 also from the thesis's whole-tile hologram (visibility 1);
+  * as geometric references, by forward-warping the hologram's own point sources (the same
+    snapping, ground-truth or estimated depth) into the view: z-buffered bilinear splats, no wave
+    optics: what a renderer of the one-source-per-ray representation reaches with a one-pixel
+    reconstruction kernel.
+PSNR (dB) against the true view over the image minus a 4-pixel border, and the count of novel
+views where the hologram beats interpolation. Also printed: an input view (interpolation exact).
+
+Defaults: the baseline is 3x the scenes' HCI-like one (disparity steps up to 5.4 px), where
+interpolation ghosts. At 1x (steps up to 1.8 px) there is no ghosting to remove: interpolation
+blends views under 1 px apart and beats even the forward-warp ceiling of the representation
+(measured, lambertian, ``--baseline-scale 1 --oversampling 4 --aperture 1 --visibility 1``:
+interpolation 24.20 / 25.40 / 25.97, hologram 20.55 / 22.05 / 23.52, forward warp 19.84 / 21.78 /
+22.40 dB).
 """
 
 import argparse
 import os
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -90,22 +99,10 @@ def forward_warp(lf, depth, disparity, attrs, vu, oversampling, snap=True):
     return img / np.maximum(wsum, 1e-12)[..., None]
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scene", default="lambertian", help="scene of stages.scene (lambertian, two_planes, ...)")
-    ap.add_argument("--resolution", type=int, default=40)
-    ap.add_argument("--grid", type=int, default=3)
-    ap.add_argument("--aperture", type=float, default=1.0, help="camera aperture in baselines")
-    ap.add_argument("--sets", type=int, default=4)
-    ap.add_argument("--oversampling", type=float, default=4.0)
-    ap.add_argument("--visibility", type=int, default=1,
-                    help="hologram visibility: sub-tiles per tile axis that emit what their centre sees (1 = thesis)")
-    ap.add_argument("--no-snap", action="store_true", help="hologram snap=False (sources at their own rays' points)")
-    ap.add_argument("--baseline-scale", type=float, default=1.0,
-                    help="scale the scene's default baseline (disparities ~1.8 px) by this factor")
-    args = ap.parse_args()
+def run(scene_name, args):
+    """Print the table of one scene."""
     grid, res = (args.grid, args.grid), (args.resolution, args.resolution)
-    scene = scenes.get(args.scene)
+    scene = scenes.get(scene_name)
     b, f, zf = default_setup(scene, res)
     b *= args.baseline_scale
     setup = dict(grid=grid, baseline=b, focal_length_px=f, resolution=res, focus_distance=zf)
@@ -118,35 +115,66 @@ def main():
     t = time.perf_counter()
     est = run_plan(depth_field.STAGE, {"lightfield": node}, depth_field.Params(steps=48))
     t_depth = time.perf_counter() - t
-    est_disp = est.arrays["disparity"][:]
-    bad = np.mean(np.abs(est_disp - lfr.disparity) > 0.07)
+    est_depth, est_disp = est.arrays["depth"][:], est.arrays["disparity"][:]
+    err = np.abs(est_disp - lfr.disparity)
     hp = hologram.Params(oversampling=args.oversampling, sets=args.sets, evaluator="layered", snap=not args.no_snap,
                          visibility=args.visibility)
+    runs = {"ground-truth depth": ({"lightfield": node}, hp), "estimated depth": ({"lightfield": node, "depth": est}, hp)}
+    if args.visibility != 1:
+        runs["ground-truth depth, visibility 1"] = ({"lightfield": node}, replace(hp, visibility=1))
     holos, times = {}, {}
-    for name, depth_node in (("ground-truth depth", None), ("estimated depth", est)):
-        inputs = {"lightfield": node} if depth_node is None else {"lightfield": node, "depth": depth_node}
+    for name, (inputs, params) in runs.items():
         t = time.perf_counter()
-        holos[name] = run_plan(hologram.STAGE, inputs, hp)
+        holos[name] = run_plan(hologram.STAGE, inputs, params)
         times[name] = time.perf_counter() - t
     shape = holos["ground-truth depth"].attrs["shape"]
-    print(f"# {args.scene} scene, {grid[0]}x{grid[1]} views of {res[0]}x{res[1]}, disparity range "
-          f"{[round(x, 2) for x in lfr.attrs['disparity_range']]} px; hologram {shape[0]}x{shape[1]}, "
-          f"{args.sets} sets, oversampling {args.oversampling}, snap {hp.snap}, visibility {hp.visibility}; camera aperture {args.aperture} b; "
-          f"depth_field BadPix(0.07) {bad:.1%} ({t_depth:.0f} s); holograms {times['ground-truth depth']:.0f} s "
-          f"/ {times['estimated depth']:.0f} s; load average {os.getloadavg()[0]:.1f}")
-    print("| view (v, u) | LF interpolation, no depth | hologram, ground-truth depth | hologram, estimated depth "
-          "| forward warp of the sources (GT depth, no optics) |")
-    print("|---|---|---|---|---|")
+    print(f"\n# {scene_name} scene, {grid[0]}x{grid[1]} views of {res[0]}x{res[1]}, baseline x{args.baseline_scale} "
+          f"(disparity range {[round(x, 2) for x in lfr.attrs['disparity_range']]} px); hologram {shape[0]}x{shape[1]}, "
+          f"{args.sets} sets, oversampling {args.oversampling}, snap {hp.snap}, visibility {hp.visibility}; "
+          f"camera aperture {args.aperture} b; depth_field BadPix(0.07) {np.mean(err > 0.07):.1%}, "
+          f"BadPix(1.0) {np.mean(err > 1.0):.1%} ({t_depth:.0f} s); holograms "
+          + ", ".join(f"{t:.0f} s" for t in times.values()) + f"; load average {os.getloadavg()[0]:.1f}")
+    cols = ["LF interpolation, no depth", "hologram, ground-truth depth", "hologram, estimated depth"]
+    if args.visibility != 1:
+        cols.append("hologram, GT depth, visibility 1 (thesis)")
+    cols += ["forward warp of the sources, GT depth (no optics)", "forward warp, estimated depth"]
+    print("| view (v, u) | " + " | ".join(cols) + " |")
+    print("|---" * (len(cols) + 1) + "|")
+    wins = {"ground-truth depth": 0, "estimated depth": 0}
     for vu in positions:
         row = [psnr(interpolate(lfr.lightfield, *vu), truth[vu])]
-        for name in ("ground-truth depth", "estimated depth"):
+        for name in holos:
             img = run_plan(render.STAGE, {"hologram": holos[name]},
                            render.Params(view=vu, aperture=args.aperture * b)).arrays["image"][:]
             row.append(psnr(img, truth[vu]))
-        row.append(psnr(forward_warp(lfr.lightfield, lfr.depth, lfr.disparity, lfr.attrs, vu, args.oversampling,
-                                     snap=hp.snap), truth[vu]))
+            if name in wins and vu != (c, c):
+                wins[name] += row[-1] > row[0]
+        for depth, disp in ((lfr.depth, lfr.disparity), (est_depth, est_disp)):
+            row.append(psnr(forward_warp(lfr.lightfield, depth, disp, lfr.attrs, vu, args.oversampling,
+                                         snap=hp.snap), truth[vu]))
         kind = "input" if vu == (c, c) else "novel"
         print(f"| {vu} ({kind}) | " + " | ".join(f"{x:.2f}" for x in row) + " |")
+    print(f"hologram beats interpolation at {wins['ground-truth depth']}/3 novel views with ground-truth depth, "
+          f"{wins['estimated depth']}/3 with estimated depth")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", default="two_planes,lambertian",
+                    help="comma-separated scenes of stages.scene (default: two_planes,lambertian)")
+    ap.add_argument("--resolution", type=int, default=40)
+    ap.add_argument("--grid", type=int, default=3)
+    ap.add_argument("--aperture", type=float, default=0.3, help="camera aperture in baselines")
+    ap.add_argument("--sets", type=int, default=4)
+    ap.add_argument("--oversampling", type=float, default=8.0)
+    ap.add_argument("--visibility", type=int, default=3,
+                    help="hologram visibility: sub-tiles per tile axis that emit what their centre sees (1 = thesis)")
+    ap.add_argument("--no-snap", action="store_true", help="hologram snap=False (sources at their own rays' points)")
+    ap.add_argument("--baseline-scale", type=float, default=3.0,
+                    help="scale of the scenes' HCI-like default baseline (disparities up to ~1.8 px at 1)")
+    args = ap.parse_args()
+    for name in args.scenes.split(","):
+        run(name.strip(), args)
 
 
 if __name__ == "__main__":
