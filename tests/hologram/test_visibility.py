@@ -113,3 +113,23 @@ def test_visibility_fills_the_disocclusions_of_a_novel_view_and_keeps_the_input_
             out[vu, m] = _psnr(img, truth)
     assert abs(out[(1.0, 1.0), 3] - out[(1.0, 1.0), 1]) < 0.1
     assert out[(1.0, 0.5), 3] > out[(1.0, 0.5), 1] + 1.0
+
+
+def test_subtile_chunks_are_independent_of_the_chunk_size(two_planes_hologram):
+    # A chunk evaluates the sub-tiles whose footprints meet it from the same visible sets, so the
+    # chunking must not change the field (float32 kernel accuracy, as for whole tiles).
+    scene, setup, holos = two_planes_hologram
+    lfr = render_lightfield(scene, supersample=2, **setup)
+    node = NodeView.from_numpy({"lightfield": lfr.lightfield, "depth": lfr.depth, "disparity": lfr.disparity},
+                               lfr.attrs)
+    p = hologram.Params(oversampling=1, visibility=3)
+    a = run_plan(hologram.STAGE, {"lightfield": node}, p).arrays["field"][:]
+    b = run_plan(hologram.STAGE, {"lightfield": node}, hologram.Params(oversampling=1, visibility=3, chunk=40)
+                 ).arrays["field"][:]
+    assert np.abs(a).max() > 0
+    assert np.sqrt(np.mean(np.abs(a - b) ** 2) / np.mean(np.abs(a) ** 2)) < 1e-4
+
+
+def test_visibility_below_one_is_refused():
+    with pytest.raises(ValueError, match="visibility"):
+        hologram.Params(visibility=0)
