@@ -121,8 +121,8 @@ def _view_data(geometry, inputs, v, u):
     return {"view": (v, u), "colours": np.asarray(lf[v, u], np.float64), "depth": z, "disparity": d}
 
 
-def _support(w, start):
-    """[i0, i1) of the non-zero weights ``w`` (samples from ``start``), relative to the chunk."""
+def _support(w):
+    """[i0, i1) of the non-zero weights ``w`` (indices into the chunk)."""
     nz = np.nonzero(w > 0)[0]
     return (int(nz[0]), int(nz[-1]) + 1) if nz.size else (0, 0)
 
@@ -164,12 +164,12 @@ def chunk_sources(geometry, inputs, rows, cols, params):
             py, px = geometry.tile_position(v, 0, r_idx), geometry.tile_position(u, 1, c_idx)
             for jv in range(m):
                 sy = (wy * subtile_weights(py, m, jv, geometry.overlap)).astype(np.float32)
-                fy = _support(sy, rows.start)
+                fy = _support(sy)
                 if fy[1] <= fy[0]:
                     continue
                 for ju in range(m):
                     sx = (wx * subtile_weights(px, m, ju, geometry.overlap)).astype(np.float32)
-                    fx = _support(sx, cols.start)
+                    fx = _support(sx)
                     if fx[1] <= fx[0]:
                         continue
                     spec = dict(data(v, u), centre=subtile_centre(geometry, v, u, jv, ju, m), spacing=1 / m,
