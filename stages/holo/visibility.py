@@ -77,18 +77,15 @@ def subtile_centre(geometry, v, u, jv, ju, m):
     return xu + (ju - (m - 1) / 2) / m * b, yv - (jv - (m - 1) / 2) / m * b
 
 
-def neighbours(geometry, v, u, jv=None, ju=None, m=1):
-    """Views adjacent to (v, u) on the side of sub-tile (jv, ju), nearest first.
+def neighbours(geometry, v, u, jv, ju, m):
+    """Views adjacent to (v, u) on the side of sub-tile (jv, ju) of m x m, nearest first.
 
     The sub-tile at the camera (odd m, the centre one) has none: the view's own rays are what a
-    pinhole there sees. Without (jv, ju): the whole 8-neighbourhood inside the grid.
+    pinhole there sees.
     """
     nv, nu = geometry.grid
-    if jv is None:
-        steps = [(a, c) for a in (-1, 0, 1) for c in (-1, 0, 1) if a or c]
-    else:
-        dv, du = np.sign(jv - (m - 1) / 2), np.sign(ju - (m - 1) / 2)
-        steps = [(a, c) for a in {0, int(dv)} for c in {0, int(du)} if a or c]
+    dv, du = np.sign(jv - (m - 1) / 2), np.sign(ju - (m - 1) / 2)
+    steps = [(a, c) for a in {0, int(dv)} for c in {0, int(du)} if a or c]
     out = [(v + a, u + c) for a, c in steps if 0 <= v + a < nv and 0 <= u + c < nu]
     return sorted(out, key=lambda q: (abs(q[0] - v) + abs(q[1] - u), q))
 
@@ -126,6 +123,11 @@ def candidates(own, others):
     return {"origin": np.concatenate(origin), "index": np.concatenate(index)}
 
 
+def pixel_key(t, s):
+    """Flat int64 key of pixel (row t, column s), both rounded to the nearest integer."""
+    return ((np.floor(np.asarray(t) + 0.5) + 32768) * 65536 + np.floor(np.asarray(s) + 0.5) + 32768).astype(np.int64)
+
+
 def _project(geometry, positions, centre):
     """Sub-pixel (t, s) and inverse depth of ``positions`` seen by a pinhole at ``centre``."""
     h, w = geometry.resolution
@@ -142,13 +144,15 @@ def surface_cover(geometry, positions, pixels, centre, *, tolerance=TOLERANCE_PX
 
     The own view's sources form a surface over its pixel grid; every 2 x 2 block of neighbouring
     rays whose disparities agree within ``tolerance`` is taken as continuous and covers the
-    pixels its four projections span (the stretch of a slanted surface leaves no cracks), blocks
-    across a depth edge cover nothing (the disocclusion stays open).
+    pixels its four projections span, up to 3 x 3 (the stretch of a slanted surface leaves no
+    cracks); blocks across a depth edge cover nothing (the disocclusion stays open).
 
     Returns
     -------
-    dict from flat key (t * 65536 + s, t and s offset by 32768) to the largest inverse depth
-    (1/m) covering that pixel.
+    keys : ndarray of int64, sorted
+        :func:`pixel_key` of every covered pixel.
+    inverse_depth : ndarray
+        The largest inverse depth (1/m) covering each of them.
     """
     h, w = geometry.resolution
     f, b = geometry.focal_length_px, geometry.baseline
@@ -163,23 +167,21 @@ def surface_cover(geometry, positions, pixels, centre, *, tolerance=TOLERANCE_PX
     ci = np.stack([inv[c] for c in corners])
     ok = np.all(np.isfinite(ci), axis=0)
     ok &= (np.nanmax(ci, axis=0) - np.nanmin(ci, axis=0)) * f * b <= tolerance
-    t0 = np.floor(np.nanmin(ct, axis=0) + 0.5)[ok].astype(np.int64)
-    t1 = np.floor(np.nanmax(ct, axis=0) + 0.5)[ok].astype(np.int64)
-    s0 = np.floor(np.nanmin(cs, axis=0) + 0.5)[ok].astype(np.int64)
-    s1 = np.floor(np.nanmax(cs, axis=0) + 0.5)[ok].astype(np.int64)
+    t0 = np.floor(np.nanmin(ct, axis=0) + 0.5)[ok]
+    t1 = np.floor(np.nanmax(ct, axis=0) + 0.5)[ok]
+    s0 = np.floor(np.nanmin(cs, axis=0) + 0.5)[ok]
+    s1 = np.floor(np.nanmax(cs, axis=0) + 0.5)[ok]
     depth = np.nanmax(ci, axis=0)[ok]
     keys, vals = [], []
     for a in range(3):
         for c in range(3):
             m = (t0 + a <= t1) & (s0 + c <= s1)
-            keys.append((t0[m] + a + 32768) * 65536 + (s0[m] + c + 32768))
+            keys.append(pixel_key(t0[m] + a, s0[m] + c))
             vals.append(depth[m])
-    keys, vals = np.concatenate(keys), np.concatenate(vals)
     # single rays (no continuous block) still cover their own pixel
-    ti, si = np.floor(t + 0.5), np.floor(s + 0.5)
     fin = np.isfinite(inv)
-    keys = np.concatenate([keys, ((ti[fin] + 32768) * 65536 + si[fin] + 32768).astype(np.int64)])
-    vals = np.concatenate([vals, inv[fin]])
+    keys = np.concatenate(keys + [pixel_key(t[fin], s[fin])])
+    vals = np.concatenate(vals + [inv[fin]])
     order = np.argsort(keys, kind="stable")
     keys, vals = keys[order], vals[order]
     uniq, start = np.unique(keys, return_index=True)
@@ -209,7 +211,7 @@ def visible(geometry, positions, centre, *, own=None, pixels=None, margin=0.0, t
         return np.zeros(0, bool)
     f, b = geometry.focal_length_px, geometry.baseline
     t, s, inv = _project(geometry, positions, centre)
-    key = ((np.floor(t + 0.5) + 32768) * 65536 + np.floor(s + 0.5) + 32768).astype(np.int64)
+    key = pixel_key(t, s)
     uniq, where = np.unique(key, return_inverse=True)
     buf = np.zeros(len(uniq))
     np.maximum.at(buf, where, inv)

@@ -34,7 +34,6 @@ def test_the_camera_subtile_adopts_nothing_and_outer_ones_look_their_way():
     assert neighbours(g, 1, 1, 1, 0, 3) == [(1, 0)]
     assert set(neighbours(g, 1, 1, 0, 2, 3)) == {(0, 1), (1, 2), (0, 2)}
     assert neighbours(g, 0, 0, 0, 0, 3) == []          # nothing beyond the grid
-    assert len(neighbours(g, 1, 1)) == 8
 
 
 def _point(g, t, s, d):
